@@ -1,0 +1,7 @@
+"""Object-centric imitation learning for LeRobot.
+
+Importing this package registers everything the plugin adds to LeRobot: the `door` env config, the
+`objectcentric_act` and `dp3` policy types and their processor steps.
+"""
+
+from lerobot_objectcentric import env_config  # noqa: F401

@@ -1,0 +1,100 @@
+"""`--env.type=door`: LeRobot's view of the `gym_door` environment."""
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+
+from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD, OBS_SCENE_POINT_CLOUD
+
+POSE_DIM = 10  # position (3) + rotation 6-D (6) + gripper width (1)
+
+
+@dataclass
+class DoorSceneConfig:
+    """The knobs of `gym_door/OpenDoor-v0`, shared by `--env.type=door` and `lerobot-door-record`.
+
+    Placement: `variation` picks one of the four named door placements (1 = training placement); any of
+    `door_xy` [m], `door_yaw_deg` [deg], `door_scale`, `camera_xyz` [m], `camera_lookat` [m] given
+    overrides that part of the placement. Ranges are checked by `gym_door.variations`.
+    `obs_contact_label` adds the ground-truth contact label to the observations (oracle ablation only).
+    """
+
+    fps: int = 10
+    episode_length: int = 180
+    # Placement
+    variation: int = 1
+    door_xy: list[float] | None = None
+    door_yaw_deg: float | None = None
+    door_scale: float = 1.0
+    camera_xyz: list[float] | None = None
+    camera_lookat: list[float] | None = None
+    robot: str = "panda"
+    # Sensing
+    observation_height: int = 96
+    observation_width: int = 96
+    num_points: int = 1024
+    scene_num_points: int = 1024
+    obs_contact_label: bool = False
+
+    def scene_kwargs(self) -> dict:
+        """Constructor kwargs of `gym_door.env.DoorEnv` (the time limit is added by `gym.make`)."""
+        return {
+            "variation": self.variation,
+            "door_xy": None if self.door_xy is None else tuple(self.door_xy),
+            "door_yaw_deg": self.door_yaw_deg,
+            "door_scale": self.door_scale,
+            "camera_xyz": None if self.camera_xyz is None else tuple(self.camera_xyz),
+            "camera_lookat": None if self.camera_lookat is None else tuple(self.camera_lookat),
+            "robot": self.robot,
+            "fps": self.fps,
+            "observation_height": self.observation_height,
+            "observation_width": self.observation_width,
+            "num_points": self.num_points,
+            "scene_num_points": self.scene_num_points,
+            "obs_contact_label": self.obs_contact_label,
+        }
+
+
+@EnvConfig.register_subclass("door")
+@dataclass
+class DoorEnv(DoorSceneConfig, EnvConfig):
+    """A Franka Panda opening a hinged door (`gym_door/OpenDoor-v0`); see `DoorSceneConfig` for the knobs."""
+
+    task: str | None = "OpenDoor-v0"
+    fps: int = 10
+    render_mode: str = "rgb_array"
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(
+        default_factory=lambda: {
+            ACTION: ACTION,
+            "agent_pos": OBS_STATE,
+            "point_cloud": OBS_POINT_CLOUD,
+            "scene_point_cloud": OBS_SCENE_POINT_CLOUD,
+            "contact_label": OBS_CONTACT_LABEL,
+            "pixels/front": f"{OBS_IMAGES}.front",
+            "pixels/front_depth": f"{OBS_IMAGES}.front_depth",
+        }
+    )
+
+    def __post_init__(self) -> None:
+        image = (self.observation_height, self.observation_width, 3)
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(POSE_DIM,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(POSE_DIM,)),
+            "point_cloud": PolicyFeature(type=FeatureType.STATE, shape=(self.num_points, 3)),
+            "scene_point_cloud": PolicyFeature(type=FeatureType.STATE, shape=(self.scene_num_points, 3)),
+            "pixels/front": PolicyFeature(type=FeatureType.VISUAL, shape=image),
+            "pixels/front_depth": PolicyFeature(type=FeatureType.VISUAL, shape=image),
+        }
+        if self.obs_contact_label:
+            self.features["contact_label"] = PolicyFeature(type=FeatureType.STATE, shape=(self.num_points,))
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {
+            **self.scene_kwargs(),
+            "render_mode": self.render_mode,
+            "max_episode_steps": self.episode_length,
+        }

@@ -1,0 +1,263 @@
+"""`lerobot-door-record`: scripted-expert demonstrations of door opening, written as a LeRobotDataset v3.
+
+Episodes are simulated in `num_workers` processes and written by this one process, in seed order, so a
+recording is reproducible whatever the number of workers. Only successful expert episodes are kept. An
+interrupted recording (Ctrl-C, SIGTERM) is finalised with the episodes finished so far; running the
+command again on the same `root` appends to it, skipping seeds already recorded.
+"""
+
+import logging
+import multiprocessing as mp
+import signal
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import draccus
+import gymnasium as gym
+import numpy as np
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.constants import ACTION, HF_LEROBOT_HOME, OBS_IMAGES, OBS_STATE
+from tqdm import tqdm
+
+from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD, OBS_SCENE_POINT_CLOUD
+from lerobot_objectcentric.env_config import POSE_DIM, DoorSceneConfig
+
+TASK = "Open the door."
+POSE_NAMES = ["x", "y", "z", "r6d_0", "r6d_1", "r6d_2", "r6d_3", "r6d_4", "r6d_5", "gripper_width"]
+SEED_KEY = "episode_seed"
+
+
+@dataclass
+class DoorRecordConfig(DoorSceneConfig):
+    """Arguments of `lerobot-door-record` (the scene knobs come from `DoorSceneConfig`).
+
+    Args:
+        repo_id: Dataset id, `user/name`.
+        root: Local dataset folder; defaults to `$HF_LEROBOT_HOME/<repo_id>`. An existing dataset there is
+            appended to.
+        num_episodes: Successful episodes to add (the paper records 40).
+        seed: First episode seed; episode seeds are consecutive from here, skipping recorded ones.
+        num_workers: Simulation processes.
+        max_failures: Give up after this many failed expert episodes.
+        push_to_hub: Push the dataset (with its version tag) when recording finishes.
+        private: Create the Hub repo as private.
+        use_videos: Store the camera streams as MP4 videos (else PNG images).
+    """
+
+    repo_id: str = "local/door_v1"
+    root: str | None = None
+    num_episodes: int = 40
+    seed: int = 0
+    num_workers: int = 1
+    max_failures: int = 20
+    push_to_hub: bool = False
+    private: bool = False
+    use_videos: bool = True
+
+    def __post_init__(self) -> None:
+        if "/" not in self.repo_id:
+            raise ValueError(f"repo_id must look like 'user/name', got {self.repo_id!r}")
+        for name in ("num_episodes", "num_workers"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.max_failures < 0:
+            raise ValueError(f"max_failures must be >= 0, got {self.max_failures}")
+        # Fails fast with the knob's name and range, before any process starts.
+        gym.make(self.gym_id(), **self.scene_kwargs()).close()
+
+    @staticmethod
+    def gym_id() -> str:
+        import gym_door  # noqa: F401  (registers the id)
+
+        return "gym_door/OpenDoor-v0"
+
+    @property
+    def dataset_root(self) -> Path:
+        return Path(self.root) if self.root else HF_LEROBOT_HOME / self.repo_id
+
+
+def dataset_features(cfg: DoorSceneConfig, use_videos: bool = True) -> dict[str, dict]:
+    """The LeRobotDataset features of a door recording."""
+    image = {
+        "dtype": "video" if use_videos else "image",
+        "shape": (cfg.observation_height, cfg.observation_width, 3),
+        "names": ["height", "width", "channels"],
+    }
+    return {
+        OBS_STATE: {"dtype": "float32", "shape": (POSE_DIM,), "names": POSE_NAMES},
+        OBS_POINT_CLOUD: {"dtype": "float32", "shape": (cfg.num_points, 3), "names": None},
+        OBS_SCENE_POINT_CLOUD: {"dtype": "float32", "shape": (cfg.scene_num_points, 3), "names": None},
+        OBS_CONTACT_LABEL: {"dtype": "float32", "shape": (cfg.num_points,), "names": None},
+        f"{OBS_IMAGES}.front": image,
+        f"{OBS_IMAGES}.front_depth": dict(image),
+        ACTION: {"dtype": "float32", "shape": (POSE_DIM,), "names": POSE_NAMES},
+        # Privileged simulator state: no `observation.` prefix, so no LeRobot policy consumes it.
+        "door_angle": {"dtype": "float32", "shape": (1,), "names": None},
+        "door_pose": {"dtype": "float32", "shape": (7,), "names": None},
+        SEED_KEY: {"dtype": "int64", "shape": (1,), "names": None},
+    }
+
+
+def simulate_episode(scene_kwargs: dict, episode_length: int, seed: int) -> tuple[int, list[dict] | None]:
+    """Run the scripted expert for one episode; return its frames, or None when it failed."""
+    from gym_door.expert import DoorExpert
+
+    env = gym.make("gym_door/OpenDoor-v0", max_episode_steps=episode_length, **scene_kwargs)
+    try:
+        obs, info = env.reset(seed=seed)
+        expert = DoorExpert(env.unwrapped)
+        frames, success = [], False
+        for _ in range(episode_length):
+            action = expert.act()
+            frames.append(_frame(obs, info, action, seed))
+            obs, _, terminated, truncated, info = env.step(action)
+            success = success or bool(info["is_success"])
+            if terminated or truncated:
+                break
+        return seed, frames if success else None
+    finally:
+        env.close()
+
+
+def _frame(obs: dict, info: dict, action: np.ndarray, seed: int) -> dict:
+    return {
+        OBS_STATE: obs["agent_pos"],
+        OBS_POINT_CLOUD: obs["point_cloud"],
+        OBS_SCENE_POINT_CLOUD: obs["scene_point_cloud"],
+        OBS_CONTACT_LABEL: info["contact_label"].astype(np.float32),
+        f"{OBS_IMAGES}.front": obs["pixels"]["front"],
+        f"{OBS_IMAGES}.front_depth": obs["pixels"]["front_depth"],
+        ACTION: np.asarray(action, dtype=np.float32),
+        "door_angle": np.array([info["door_angle"]], dtype=np.float32),
+        "door_pose": np.asarray(info["door_pose"], dtype=np.float32),
+        SEED_KEY: np.array([seed], dtype=np.int64),
+        "task": TASK,
+    }
+
+
+def _ignore_sigint() -> None:
+    # Workers leave Ctrl-C to the parent, which finalises the dataset and terminates them.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def recorded_seeds(root: Path) -> set[int]:
+    """Seeds of the episodes already in the dataset at `root`."""
+    import pyarrow.parquet as pq
+
+    seeds: set[int] = set()
+    for path in sorted((root / "data").glob("**/*.parquet")):
+        column = pq.read_table(path, columns=[SEED_KEY]).column(SEED_KEY).to_pylist()
+        seeds.update(int(np.ravel(v)[0]) for v in column)
+    return seeds
+
+
+def open_dataset(cfg: DoorRecordConfig) -> tuple[LeRobotDataset, set[int]]:
+    """Create the dataset, or resume the one at `root` after checking it records the same features."""
+    root = cfg.dataset_root
+    features = dataset_features(cfg, cfg.use_videos)
+    if (root / "meta" / "info.json").exists():
+        dataset = LeRobotDataset.resume(cfg.repo_id, root=root)
+        for key, ft in features.items():
+            have = dataset.meta.features.get(key)
+            if have is None or tuple(have["shape"]) != tuple(ft["shape"]) or have["dtype"] != ft["dtype"]:
+                raise ValueError(
+                    f"Cannot append to {root}: feature {key!r} is {have} there but this recording "
+                    f"writes {ft}. Use another --root or the same sensing settings."
+                )
+        if dataset.meta.fps != cfg.fps:
+            raise ValueError(
+                f"Cannot append to {root}: it was recorded at fps={dataset.meta.fps}, not {cfg.fps}"
+            )
+        return dataset, recorded_seeds(root)
+    if root.exists() and any(root.iterdir()):
+        raise ValueError(f"root {root} exists and is not a LeRobot dataset; choose an empty or new folder")
+    dataset = LeRobotDataset.create(
+        cfg.repo_id,
+        fps=cfg.fps,
+        features=features,
+        root=root,
+        robot_type=cfg.robot,
+        use_videos=cfg.use_videos,
+    )
+    return dataset, set()
+
+
+def _seeds(first: int, skip: set[int]) -> Iterator[int]:
+    seed = first
+    while True:
+        if seed not in skip:
+            yield seed
+        seed += 1
+
+
+def _episodes(cfg: DoorRecordConfig, seeds: Iterator[int], pool) -> Iterator[tuple[int, list[dict] | None]]:
+    """Simulated episodes in seed order, keeping at most 2 per worker in flight."""
+    args = (cfg.scene_kwargs(), cfg.episode_length)
+    if pool is None:
+        for seed in seeds:
+            yield simulate_episode(*args, seed)
+        return
+    window = deque(
+        pool.apply_async(simulate_episode, (*args, next(seeds))) for _ in range(2 * cfg.num_workers)
+    )
+    while True:
+        yield window.popleft().get()
+        window.append(pool.apply_async(simulate_episode, (*args, next(seeds))))
+
+
+def record(cfg: DoorRecordConfig) -> LeRobotDataset:
+    """Record `cfg.num_episodes` successful expert episodes into the dataset at `cfg.dataset_root`."""
+    dataset, done_seeds = open_dataset(cfg)
+    kept, dropped = 0, []
+    previous_sigterm = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    ctx = mp.get_context("spawn")
+    pool = ctx.Pool(cfg.num_workers, initializer=_ignore_sigint) if cfg.num_workers > 1 else None
+    results = _episodes(cfg, _seeds(cfg.seed, done_seeds), pool)
+    progress = tqdm(total=cfg.num_episodes, desc=f"Recording variation {cfg.variation}", unit="episode")
+    try:
+        for seed, frames in results:
+            if frames is None:
+                dropped.append(seed)
+                progress.set_postfix(dropped=len(dropped))
+                if len(dropped) > cfg.max_failures:
+                    raise RuntimeError(
+                        f"The expert failed {len(dropped)} episodes (seeds {dropped}), more than "
+                        f"max_failures={cfg.max_failures}: is the door placement reachable?"
+                    )
+                continue
+            for frame in frames:
+                dataset.add_frame(frame)
+            dataset.save_episode()
+            kept += 1
+            progress.update()
+            if kept == cfg.num_episodes:
+                break
+    except KeyboardInterrupt:
+        logging.warning("Interrupted: keeping the %d episodes finished so far.", kept)
+        if dataset.has_pending_frames():
+            dataset.clear_episode_buffer()
+    finally:
+        progress.close()
+        if pool:
+            pool.terminate()
+            pool.join()
+        signal.signal(signal.SIGTERM, previous_sigterm)
+        dataset.finalize()
+    print(
+        f"Recorded {kept} episodes into {dataset.root} ({dataset.meta.total_episodes} in total); "
+        f"dropped {len(dropped)} failed expert episodes{f' (seeds {dropped})' if dropped else ''}."
+    )
+    if cfg.push_to_hub and kept == cfg.num_episodes:
+        dataset.push_to_hub(private=cfg.private)
+    return dataset
+
+
+def main() -> None:
+    logging.basicConfig(level=logging.INFO)
+    record(draccus.parse(DoorRecordConfig))
+
+
+if __name__ == "__main__":
+    main()

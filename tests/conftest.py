@@ -1,0 +1,13 @@
+"""Shared set-up. Rendering is headless (EGL) and nothing may reach the internet.
+
+LeRobot and huggingface_hub read their environment variables at import time, so they are set here, before
+any test module imports them.
+"""
+
+import os
+import tempfile
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("HF_HUB_DISABLE_TELEMETRY", "1")
+os.environ.setdefault("HF_LEROBOT_HOME", tempfile.mkdtemp(prefix="lerobot_home_"))

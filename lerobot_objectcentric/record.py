@@ -207,43 +207,63 @@ def _episodes(cfg: DoorRecordConfig, seeds: Iterator[int], pool) -> Iterator[tup
         window.append(pool.apply_async(simulate_episode, (*args, next(seeds))))
 
 
+class _StopRequest:
+    """First Ctrl-C or SIGTERM: finish the episode in hand, then stop; a second Ctrl-C stops at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def __enter__(self) -> "_StopRequest":
+        for sig in self._previous:
+            signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        logging.warning("Interrupted: stopping after the current episode (again to stop now).")
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
 def record(cfg: DoorRecordConfig) -> LeRobotDataset:
     """Record `cfg.num_episodes` successful expert episodes into the dataset at `cfg.dataset_root`."""
     dataset, done_seeds = open_dataset(cfg)
     kept, dropped = 0, []
-    previous_sigterm = signal.signal(signal.SIGTERM, signal.default_int_handler)
-    ctx = mp.get_context("spawn")
-    pool = ctx.Pool(cfg.num_workers, initializer=_ignore_sigint) if cfg.num_workers > 1 else None
-    results = _episodes(cfg, _seeds(cfg.seed, done_seeds), pool)
+    pool = mp.get_context("spawn").Pool(cfg.num_workers, _ignore_sigint) if cfg.num_workers > 1 else None
     progress = tqdm(total=cfg.num_episodes, desc=f"Recording variation {cfg.variation}", unit="episode")
     try:
-        for seed, frames in results:
-            if frames is None:
-                dropped.append(seed)
-                progress.set_postfix(dropped=len(dropped))
-                if len(dropped) > cfg.max_failures:
-                    raise RuntimeError(
-                        f"The expert failed {len(dropped)} episodes (seeds {dropped}), more than "
-                        f"max_failures={cfg.max_failures}: is the door placement reachable?"
-                    )
-                continue
-            for frame in frames:
-                dataset.add_frame(frame)
-            dataset.save_episode()
-            kept += 1
-            progress.update()
-            if kept == cfg.num_episodes:
-                break
+        with _StopRequest() as stop:
+            for seed, frames in _episodes(cfg, _seeds(cfg.seed, done_seeds), pool):
+                if frames is None:
+                    dropped.append(seed)
+                    progress.set_postfix(dropped=len(dropped))
+                    if len(dropped) > cfg.max_failures:
+                        raise RuntimeError(
+                            f"The expert failed {len(dropped)} episodes (seeds {dropped}), more than "
+                            f"max_failures={cfg.max_failures}: is the door placement reachable?"
+                        )
+                else:
+                    for frame in frames:
+                        dataset.add_frame(frame)
+                    dataset.save_episode()
+                    kept += 1
+                    progress.update()
+                if kept == cfg.num_episodes or stop.requested:
+                    break
     except KeyboardInterrupt:
         logging.warning("Interrupted: keeping the %d episodes finished so far.", kept)
-        if dataset.has_pending_frames():
-            dataset.clear_episode_buffer()
     finally:
         progress.close()
         if pool:
             pool.terminate()
             pool.join()
-        signal.signal(signal.SIGTERM, previous_sigterm)
+        if dataset.has_pending_frames():
+            dataset.clear_episode_buffer()
         dataset.finalize()
     print(
         f"Recorded {kept} episodes into {dataset.root} ({dataset.meta.total_episodes} in total); "

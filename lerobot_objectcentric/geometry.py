@@ -1,0 +1,247 @@
+"""Pure geometry of the object-centric representation (paper section 3.1, pose estimation of section 3.3).
+
+Conventions (shared with `gym_door.rotations`):
+- rot6d = the first two COLUMNS of a rotation matrix, `[R[:, 0], R[:, 1]]`, back by Gram-Schmidt
+  (Zhou et al. 2019).
+- Pose vector (10,) = `[x, y, z, rot6d (6), gripper_width]` in [m].
+- `R_door` (3, 3) has the door axes X, Y, Z as columns in the base frame (door-to-base); the paper's
+  world-to-door rotation `^A_C R` is `R = R_door.T`, and that `R` is what the contact-frame functions take.
+"""
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+POSE_DIM = 10
+# Fewest points for which a bounding box of a door cloud means anything.
+MIN_DOOR_POINTS = 10
+_WORLD_UP = np.array([0.0, 0.0, 1.0])
+# Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
+_FACE_SLAB_WIDTH = 0.01
+_MAX_REFINEMENTS = 10
+
+
+def matrix_to_rot6d(matrix: Tensor) -> Tensor:
+    """Rotation matrices to the 6-D representation (first two columns).
+
+    Args:
+        matrix: (..., 3, 3) rotation matrices.
+
+    Returns:
+        (..., 6) `[R[..., :, 0], R[..., :, 1]]`.
+    """
+    if matrix.shape[-2:] != (3, 3):
+        raise ValueError(f"matrix_to_rot6d expects (..., 3, 3), got shape {tuple(matrix.shape)}")
+    return torch.cat([matrix[..., :, 0], matrix[..., :, 1]], dim=-1)
+
+
+def rot6d_to_matrix(rot6d: Tensor) -> Tensor:
+    """6-D representation to rotation matrices by Gram-Schmidt (Zhou et al. 2019).
+
+    Works on any (not necessarily orthonormal) network output, so it is also how poses are
+    re-orthonormalised.
+
+    Args:
+        rot6d: (..., 6) two 3-vectors, the first two columns before orthonormalisation.
+
+    Returns:
+        (..., 3, 3) rotation matrices with det +1.
+    """
+    if rot6d.shape[-1] != 6:
+        raise ValueError(f"rot6d_to_matrix expects (..., 6), got shape {tuple(rot6d.shape)}")
+    b1 = F.normalize(rot6d[..., :3], dim=-1)
+    a2 = rot6d[..., 3:]
+    b2 = F.normalize(a2 - (b1 * a2).sum(dim=-1, keepdim=True) * b1, dim=-1)
+    b3 = torch.linalg.cross(b1, b2, dim=-1)
+    return torch.stack([b1, b2, b3], dim=-1)
+
+
+def _check_frame_args(pose: Tensor, rotation: Tensor, contact_point: Tensor) -> None:
+    if pose.ndim not in (2, 3) or pose.shape[-1] != POSE_DIM:
+        raise ValueError(f"pose must be (B, {POSE_DIM}) or (B, T, {POSE_DIM}), got {tuple(pose.shape)}")
+    batch = pose.shape[0]
+    if rotation.shape != (batch, 3, 3):
+        raise ValueError(f"rotation must be ({batch}, 3, 3) to match the pose, got {tuple(rotation.shape)}")
+    if contact_point.shape != (batch, 3):
+        raise ValueError(
+            f"contact_point must be ({batch}, 3) to match the pose, got {tuple(contact_point.shape)}"
+        )
+
+
+def _transform_pose(pose: Tensor, rotation: Tensor, offset_before: Tensor, offset_after: Tensor) -> Tensor:
+    """`p' = rotation (p - offset_before) + offset_after`, `R_ee' = rotation R_ee`, `w' = w`."""
+    if pose.ndim == 3:  # (B, T, 10): one frame per sample, shared by its chunk
+        rotation = rotation.unsqueeze(1)  # (B, 1, 3, 3)
+        offset_before = offset_before.unsqueeze(1)  # (B, 1, 3)
+        offset_after = offset_after.unsqueeze(1)
+    position = (rotation @ (pose[..., :3] - offset_before).unsqueeze(-1)).squeeze(-1) + offset_after
+    ee_rotation = rotation @ rot6d_to_matrix(pose[..., 3:9])
+    return torch.cat([position, matrix_to_rot6d(ee_rotation), pose[..., 9:]], dim=-1)
+
+
+def pose_to_contact_frame(pose: Tensor, rotation: Tensor, contact_point: Tensor) -> Tensor:
+    """Base-frame poses into the contact frame A_t = (R, p*).
+
+    Follows section 3.1 "Actuation" without its `+ T` term (DESIGN.md "Reading the paper's equations":
+    only without it is the forward map the inverse of the inference equation of section 3.2):
+    `p^A = R (p - p*)`, `R_ee^A = R R_ee`, `w^A = w`.
+
+    Args:
+        pose: (B, 10) or (B, T, 10) poses `[p (3), rot6d (6), w]` in the base frame [m].
+        rotation: (B, 3, 3) world-to-door rotation `R = R_door^T`.
+        contact_point: (B, 3) contact point p* in the base frame [m].
+
+    Returns:
+        Poses in A_t, same shape as `pose`; the rot6d part is re-orthonormalised.
+    """
+    _check_frame_args(pose, rotation, contact_point)
+    return _transform_pose(pose, rotation, contact_point, torch.zeros_like(contact_point))
+
+
+def pose_from_contact_frame(pose: Tensor, rotation: Tensor, contact_point: Tensor) -> Tensor:
+    """Contact-frame poses back to the base frame, the inverse of `pose_to_contact_frame`.
+
+    Section 3.2 "Inference": `p = R^T p^A + p*`, `R_ee = R^T R_ee^A`, `w = w^A`.
+
+    Args:
+        pose: (B, 10) or (B, T, 10) poses in A_t.
+        rotation: (B, 3, 3) world-to-door rotation R of the frame the poses are expressed in.
+        contact_point: (B, 3) contact point p* in the base frame [m].
+
+    Returns:
+        Base-frame poses, same shape as `pose`; the rot6d part is re-orthonormalised.
+    """
+    _check_frame_args(pose, rotation, contact_point)
+    return _transform_pose(pose, rotation.transpose(-1, -2), torch.zeros_like(contact_point), contact_point)
+
+
+def normalize_cloud(points: Tensor, rotation: Tensor) -> Tensor:
+    """Aligns clouds with the door frame about their centroid (section 3.1 "Perception").
+
+    `P' = R (P - centroid(P))`, the paper's equation without its `+ T` (see `pose_to_contact_frame`).
+
+    Args:
+        points: (B, N, 3) clouds in the base frame [m].
+        rotation: (B, 3, 3) world-to-door rotation R.
+
+    Returns:
+        (B, N, 3) normalised clouds.
+    """
+    if points.ndim != 3 or points.shape[-1] != 3:
+        raise ValueError(f"points must be (B, N, 3), got {tuple(points.shape)}")
+    if rotation.shape != (points.shape[0], 3, 3):
+        raise ValueError(f"rotation must be ({points.shape[0]}, 3, 3), got {tuple(rotation.shape)}")
+    centred = points - points.mean(dim=1, keepdim=True)
+    return centred @ rotation.transpose(-1, -2)
+
+
+def _validate_door_cloud(points: np.ndarray) -> np.ndarray:
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"door cloud must be (N, 3), got shape {points.shape}")
+    if points.shape[0] == 0:
+        raise ValueError("door cloud is empty: no points to fit a bounding box to")
+    if points.shape[0] < MIN_DOOR_POINTS:
+        raise ValueError(f"door cloud has {points.shape[0]} points, at least {MIN_DOOR_POINTS} are needed")
+    if not np.isfinite(points).all():
+        raise ValueError(f"door cloud contains NaN or inf ({int((~np.isfinite(points)).sum())} values)")
+    singular = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+    if singular[1] <= 1e-6 * max(singular[0], 1e-12):
+        raise ValueError(
+            "door cloud is degenerate (collinear or all points coincide): "
+            f"singular values {np.array2string(singular, precision=3)}"
+        )
+    return points
+
+
+def _towards_handle(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """`normal` signed to point from the bulk of the points (the panel) to their far tail (the handle)."""
+    projection = points @ normal
+    box_centre = 0.5 * (projection.max() + projection.min())
+    return -normal if np.median(projection) > box_centre else normal
+
+
+def _panel_normal(footprint: np.ndarray) -> np.ndarray:
+    """Unit normal (2,) of the door panel in the floor plane, pointing to the handle side.
+
+    Start from the principal axis of the footprint, then fit the densest slab of the footprint across
+    the current axis again until the slab stops changing: the slab converges onto the panel face, so the
+    handle and any partially seen edge or back face stop pulling the fit.
+    """
+    direction = np.linalg.svd(footprint - footprint.mean(axis=0), full_matrices=False)[2][0]
+    previous = None
+    for _ in range(_MAX_REFINEMENTS):
+        normal = _towards_handle(footprint, np.array([-direction[1], direction[0]]))
+        across = footprint @ normal
+        order = np.argsort(across, kind="stable")
+        ends = np.searchsorted(across[order], across[order] + _FACE_SLAB_WIDTH, side="right")
+        first = int(np.argmax(ends - np.arange(len(order))))
+        members = np.sort(order[first : ends[first]])
+        if len(members) < 3 or (previous is not None and np.array_equal(members, previous)):
+            break
+        slab = footprint[members]
+        direction = np.linalg.svd(slab - slab.mean(axis=0), full_matrices=False)[2][0]
+        previous = members
+    return _towards_handle(footprint, np.array([-direction[1], direction[0]]))
+
+
+def door_rotation_from_points(points: np.ndarray) -> np.ndarray:
+    """Door frame `R_door` (columns X, Y, Z in the base frame) from the door cloud.
+
+    Section 3.3 fits an oriented bounding box (OBB) to the door cloud with Open3D and turns its axes into
+    the frame of section 3.1. The box here is the one with a vertical axis whose short horizontal side is
+    normal to the panel face. Axis rule (deterministic, equivariant under rigid motions about the
+    vertical: moving the whole scene moves the frame by the same motion):
+
+    - Z (hinge axis) = world up +Z. A door's hinge is vertical; fitting it from a partial cloud only adds
+      noise.
+    - X (normal of the face carrying the handle), horizontal: the normal of the panel's footprint on the
+      floor plane (principal axis, refined on the densest 1 cm slab until it converges onto the panel
+      face). Signed so that X points from the bulk of the points (the panel, median along X) to the far
+      tail (the handle bar sticking out 8-10 cm): the centre of the box lies on the +X side of the
+      median. With the handle out of view the sign is undetermined.
+    - Y = Z x X. Deviation: the paper writes `Y = X x Z`, which with columns (X, Y, Z) is left-handed
+      (det -1); `Y = Z x X` keeps `R_door` in SO(3).
+
+    Why not Open3D's boxes: on synthetic doors (panel + handle, 1024 FPS points) the PCA-based
+    `get_oriented_bounding_box` follows the convex hull's vertices, so the handle and near-square panels
+    tilt or swap its axes (mean error 6 deg, worst 44 deg); `get_minimal_oriented_bounding_box` is exact
+    when it works but silently returns a zero-extent box for about 1 cloud in 30 with exactly coplanar
+    faces, and any extreme-point box tilts by atan(thickness / width) when only the front face and one
+    edge of the panel are seen. Fitting the face itself has none of these failures.
+
+    Args:
+        points: (N, 3) door cloud (panel + handle) in the base frame [m], N >= 10.
+
+    Returns:
+        (3, 3) float64 `R_door` with det +1; the world-to-door rotation of the paper is its transpose.
+
+    Raises:
+        ValueError: for a wrong shape, an empty or too small cloud, NaN/inf, or a collinear cloud.
+    """
+    points = _validate_door_cloud(points)
+    normal = _panel_normal(points[:, :2])
+    x_axis = np.array([normal[0], normal[1], 0.0])
+    y_axis = np.cross(_WORLD_UP, x_axis)
+    return np.stack([x_axis, y_axis, _WORLD_UP], axis=1)
+
+
+def door_rotations(points: Tensor) -> Tensor:
+    """World-to-door rotations `R = R_door^T` for a batch of door clouds.
+
+    Loops over the batch with `door_rotation_from_points` (about 1 ms per cloud), fine for B <= 64.
+
+    Args:
+        points: (B, N, 3) door clouds in the base frame [m].
+
+    Returns:
+        (B, 3, 3) float32 world-to-door rotations on the device of `points`.
+    """
+    if points.ndim != 3 or points.shape[-1] != 3:
+        raise ValueError(f"points must be (B, N, 3), got {tuple(points.shape)}")
+    if points.shape[0] == 0:
+        raise ValueError("points is an empty batch (B = 0)")
+    clouds = points.detach().to(device="cpu", dtype=torch.float64).numpy()
+    rotations = np.stack([door_rotation_from_points(cloud).T for cloud in clouds])
+    return torch.from_numpy(rotations).to(device=points.device, dtype=torch.float32)

@@ -1,0 +1,280 @@
+"""Geometry: rot6d, contact frame, cloud normalisation and the door frame from the bounding box."""
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gym_door import rotations as np_rotations
+from lerobot_objectcentric.geometry import (
+    door_rotation_from_points,
+    door_rotations,
+    matrix_to_rot6d,
+    normalize_cloud,
+    pose_from_contact_frame,
+    pose_to_contact_frame,
+    rot6d_to_matrix,
+)
+from lerobot_objectcentric.pointcloud import resample_points
+
+SEEDS = st.integers(0, 2**32 - 1)
+ANGLES = st.floats(-np.pi, np.pi, allow_nan=False)
+
+
+def random_rotations(generator: torch.Generator, *shape: int) -> torch.Tensor:
+    """Uniform random rotations (*shape, 3, 3), float64, from QR of Gaussian matrices."""
+    q, r = torch.linalg.qr(torch.randn(*shape, 3, 3, generator=generator, dtype=torch.float64))
+    q = q * torch.sign(torch.diagonal(r, dim1=-2, dim2=-1)).unsqueeze(-2)
+    return q * torch.det(q)[..., None, None]  # flip to det +1
+
+
+def random_poses(generator: torch.Generator, *shape: int) -> torch.Tensor:
+    position = torch.randn(*shape, 3, generator=generator, dtype=torch.float64)
+    rot6d = matrix_to_rot6d(random_rotations(generator, *shape))
+    width = torch.rand(*shape, 1, generator=generator, dtype=torch.float64) * 0.085
+    return torch.cat([position, rot6d, width], dim=-1)
+
+
+def yaw(angle: float) -> np.ndarray:
+    return np_rotations.rotation_about_z(angle)
+
+
+def angle_between_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip((np.trace(a.T @ b) - 1.0) / 2.0, -1.0, 1.0))))
+
+
+# --- rot6d -------------------------------------------------------------------------------------------
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=SEEDS)
+def test_rot6d_round_trip_and_orthonormality(seed):
+    generator = torch.Generator().manual_seed(seed)
+    rotation = random_rotations(generator, 8)
+    back = rot6d_to_matrix(matrix_to_rot6d(rotation))
+    torch.testing.assert_close(back, rotation)
+
+    matrix = rot6d_to_matrix(torch.randn(8, 6, generator=generator, dtype=torch.float64))
+    torch.testing.assert_close(
+        matrix.transpose(-1, -2) @ matrix, torch.eye(3, dtype=torch.float64).expand(8, 3, 3)
+    )
+    torch.testing.assert_close(torch.det(matrix), torch.ones(8, dtype=torch.float64))
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=SEEDS)
+def test_rot6d_agrees_with_gym_door_numpy(seed):
+    generator = torch.Generator().manual_seed(seed)
+    rotation = random_rotations(generator, 4)
+    raw = torch.randn(4, 6, generator=generator, dtype=torch.float64)
+    np.testing.assert_allclose(
+        matrix_to_rot6d(rotation).numpy(), np_rotations.matrix_to_rot6d(rotation.numpy())
+    )
+    np.testing.assert_allclose(
+        rot6d_to_matrix(raw).numpy(), np_rotations.rot6d_to_matrix(raw.numpy()), atol=1e-12
+    )
+
+
+def test_rot6d_rejects_wrong_shapes():
+    with pytest.raises(ValueError, match=r"\(\.\.\., 3, 3\)"):
+        matrix_to_rot6d(torch.zeros(4, 3))
+    with pytest.raises(ValueError, match=r"\(\.\.\., 6\)"):
+        rot6d_to_matrix(torch.zeros(4, 9))
+
+
+# --- contact frame -----------------------------------------------------------------------------------
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=SEEDS, chunk=st.sampled_from([None, 1, 7]))
+def test_contact_frame_round_trip(seed, chunk):
+    generator = torch.Generator().manual_seed(seed)
+    shape = (5,) if chunk is None else (5, chunk)
+    pose = random_poses(generator, *shape)
+    rotation = random_rotations(generator, 5)
+    contact = torch.randn(5, 3, generator=generator, dtype=torch.float64)
+    in_frame = pose_to_contact_frame(pose, rotation, contact)
+    assert in_frame.shape == pose.shape
+    torch.testing.assert_close(pose_from_contact_frame(in_frame, rotation, contact), pose)
+    torch.testing.assert_close(in_frame[..., 9], pose[..., 9])
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=SEEDS)
+def test_contact_frame_identities(seed):
+    """The contact point maps to the origin, an end effector aligned with the door to the identity."""
+    generator = torch.Generator().manual_seed(seed)
+    rotation = random_rotations(generator, 3)  # world-to-door R
+    contact = torch.randn(3, 3, generator=generator, dtype=torch.float64)
+    door_aligned = matrix_to_rot6d(rotation.transpose(-1, -2))  # R_ee = R_door
+    pose = torch.cat([contact, door_aligned, torch.full((3, 1), 0.04, dtype=torch.float64)], dim=-1)
+    in_frame = pose_to_contact_frame(pose, rotation, contact)
+    torch.testing.assert_close(in_frame[:, :3], torch.zeros(3, 3, dtype=torch.float64))
+    torch.testing.assert_close(
+        rot6d_to_matrix(in_frame[:, 3:9]), torch.eye(3, dtype=torch.float64).expand(3, 3, 3)
+    )
+
+
+def test_contact_frame_re_orthonormalises():
+    pose = torch.tensor([[0.1, 0.2, 0.3, 2.0, 0.0, 0.0, 0.5, 3.0, 0.0, 0.02]])
+    out = pose_to_contact_frame(pose, torch.eye(3).unsqueeze(0), torch.zeros(1, 3))
+    torch.testing.assert_close(out[0, 3:9], torch.tensor([1.0, 0.0, 0.0, 0.0, 1.0, 0.0]))
+
+
+def test_contact_frame_rejects_wrong_shapes():
+    rotation, contact = torch.eye(3).expand(2, 3, 3), torch.zeros(2, 3)
+    with pytest.raises(ValueError, match="pose must be"):
+        pose_to_contact_frame(torch.zeros(2, 9), rotation, contact)
+    with pytest.raises(ValueError, match="pose must be"):
+        pose_from_contact_frame(torch.zeros(10), rotation, contact)
+    with pytest.raises(ValueError, match="rotation must be"):
+        pose_to_contact_frame(torch.zeros(2, 4, 10), torch.eye(3).expand(3, 3, 3), contact)
+    with pytest.raises(ValueError, match="contact_point must be"):
+        pose_from_contact_frame(torch.zeros(2, 10), rotation, torch.zeros(2, 1, 3))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=SEEDS)
+def test_normalize_cloud_centres_and_aligns(seed):
+    generator = torch.Generator().manual_seed(seed)
+    points = torch.randn(2, 50, 3, generator=generator, dtype=torch.float64)
+    rotation = random_rotations(generator, 2)
+    normalised = normalize_cloud(points, rotation)
+    torch.testing.assert_close(normalised.mean(dim=1), torch.zeros(2, 3, dtype=torch.float64))
+    centred = points - points.mean(dim=1, keepdim=True)
+    torch.testing.assert_close(normalised[:, 0], (rotation @ centred[:, 0].unsqueeze(-1)).squeeze(-1))
+    with pytest.raises(ValueError, match="points must be"):
+        normalize_cloud(points[0], rotation)
+    with pytest.raises(ValueError, match="rotation must be"):
+        normalize_cloud(points, rotation[:1])
+
+
+# --- door frame --------------------------------------------------------------------------------------
+
+
+def sample_box_surface(rng, low, high, density, faces=None):
+    """Uniform points on the faces of an axis-aligned box; `faces` = {(axis, 0 | 1)} or None for all six."""
+    low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+    points = []
+    for axis in range(3):
+        for side in (0, 1):
+            if faces is not None and (axis, side) not in faces:
+                continue
+            others = [a for a in range(3) if a != axis]
+            area = np.prod(high[others] - low[others])
+            face = rng.uniform(low, high, size=(max(1, int(area * density)), 3))
+            face[:, axis] = high[axis] if side else low[axis]
+            points.append(face)
+    return np.concatenate(points)
+
+
+def synthetic_door(rng, view: str) -> np.ndarray:
+    """Door cloud in its own frame (X = handle-side normal, Y along the width, Z up), hinge on x = y = 0.
+
+    Panel 0.3-0.6 (width) x 0.6-1.0 (height) x 0.02-0.04 (thickness), handle bar centred 8 cm in front of
+    the face near the free edge. `view`: "all" faces, "front" face only, "oblique" (front face and the
+    free edge), or "occluded" (front face with a vertical band of the panel missing).
+    """
+    width, height, thick = rng.uniform(0.3, 0.6), rng.uniform(0.6, 1.0), rng.uniform(0.02, 0.04)
+    density = 8000.0
+    faces = None if view == "all" else {(0, 1)} | ({(1, 1)} if view == "oblique" else set())
+    panel = sample_box_surface(rng, [-thick / 2, 0.0, 0.0], [thick / 2, width, height], density, faces)
+    if view == "occluded":
+        start = rng.uniform(0.0, width - 0.25)
+        panel = panel[(panel[:, 1] < start) | (panel[:, 1] > start + 0.1)]
+    face, bar_y, bar_z, bar_x = thick / 2, width - 0.08, rng.uniform(0.35, 0.55) * height, thick / 2 + 0.08
+    bar = sample_box_surface(
+        rng,
+        [bar_x - 0.012, bar_y - 0.06, bar_z - 0.012],
+        [bar_x + 0.012, bar_y + 0.06, bar_z + 0.012],
+        density,
+    )
+    posts = [
+        sample_box_surface(rng, [face, y - 0.008, bar_z - 0.008], [bar_x, y + 0.008, bar_z + 0.008], density)
+        for y in (bar_y - 0.05, bar_y + 0.05)
+    ]
+    return np.concatenate([panel, bar, *posts])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=SEEDS,
+    angle=ANGLES,
+    offset=st.tuples(*[st.floats(-1.0, 1.0)] * 3),
+    view=st.sampled_from(["all", "front", "oblique", "occluded"]),
+)
+def test_door_frame_matches_true_axes(seed, angle, offset, view):
+    rng = np.random.default_rng(seed)
+    true_door = yaw(angle)  # the synthetic door's own axes are the identity
+    cloud = synthetic_door(rng, view) @ true_door.T + np.asarray(offset)
+    cloud = resample_points(cloud, 1024) + rng.normal(0.0, 5e-4, size=(1024, 3))  # ~depth noise
+    estimate = door_rotation_from_points(cloud)
+    assert np.linalg.det(estimate) == pytest.approx(1.0)
+    np.testing.assert_allclose(estimate.T @ estimate, np.eye(3), atol=1e-12)
+    assert angle_between_deg(estimate, true_door) < 2.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=SEEDS,
+    angle=ANGLES,
+    offset=st.tuples(*[st.floats(-2.0, 2.0)] * 3),
+    view=st.sampled_from(["all", "front"]),
+)
+def test_door_frame_is_equivariant_under_motions_about_vertical(seed, angle, offset, view):
+    rng = np.random.default_rng(seed)
+    cloud = synthetic_door(rng, view) @ yaw(rng.uniform(-np.pi, np.pi)).T
+    motion = yaw(angle)
+    moved = door_rotation_from_points(cloud @ motion.T + np.asarray(offset))
+    np.testing.assert_allclose(moved, motion @ door_rotation_from_points(cloud), atol=1e-6)
+
+
+def test_door_frame_of_a_flat_panel_without_thickness():
+    """A zero-thickness front face (footprint = a segment) still gives its normal, handle side positive."""
+    rng = np.random.default_rng(0)
+    panel = np.column_stack([np.zeros(300), rng.uniform(0, 0.5, 300), rng.uniform(0, 0.8, 300)])
+    handle = np.column_stack([np.full(12, 0.08), np.linspace(0.35, 0.47, 12), np.full(12, 0.4)])
+    np.testing.assert_allclose(
+        door_rotation_from_points(np.concatenate([panel, handle])), np.eye(3), atol=1e-9
+    )
+
+
+def test_door_rotations_batches_world_to_door():
+    rng = np.random.default_rng(1)
+    angles = [0.3, -2.0]
+    clouds = [resample_points(synthetic_door(rng, "front") @ yaw(a).T, 512) for a in angles]
+    batch = torch.from_numpy(np.stack(clouds)).float()
+    rotations = door_rotations(batch)
+    assert rotations.dtype == torch.float32 and rotations.shape == (2, 3, 3)
+    for rotation, angle in zip(rotations, angles, strict=True):
+        np.testing.assert_allclose(rotation.numpy(), yaw(angle).T, atol=1e-4)
+    with pytest.raises(ValueError, match=r"\(B, N, 3\)"):
+        door_rotations(batch[0])
+    with pytest.raises(ValueError, match="empty batch"):
+        door_rotations(batch[:0])
+
+
+@pytest.mark.parametrize(
+    ("points", "match"),
+    [
+        (np.zeros((0, 3)), "empty"),
+        (np.random.default_rng(0).random((5, 3)), "at least 10"),
+        (np.zeros((20, 2)), r"\(N, 3\)"),
+        (np.zeros((4, 20, 3)), r"\(N, 3\)"),
+        (
+            np.where(np.arange(60).reshape(20, 3) == 7, np.nan, 1.0 * np.arange(60).reshape(20, 3)),
+            "NaN or inf",
+        ),
+        (
+            np.where(np.arange(60).reshape(20, 3) == 7, np.inf, 1.0 * np.arange(60).reshape(20, 3)),
+            "NaN or inf",
+        ),
+        (np.outer(np.linspace(0, 1, 50), [0.3, -0.2, 0.9]) + 1.0, "collinear"),
+        (np.ones((30, 3)), "collinear or all points coincide"),
+    ],
+    ids=["empty", "too_few", "two_columns", "batched", "nan", "inf", "collinear", "coincident"],
+)
+def test_door_frame_rejects_bad_clouds(points, match):
+    with pytest.raises(ValueError, match=match):
+        door_rotation_from_points(points)

@@ -1,0 +1,72 @@
+"""Point-cloud resampling: crop, farthest-point sampling down, seeded repeats up, validation."""
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lerobot_objectcentric.pointcloud import resample_points
+
+
+@settings(max_examples=30, deadline=None)
+@given(num_in=st.integers(1, 600), num_out=st.integers(1, 300), seed=st.integers(0, 1000))
+def test_resample_gives_exact_count_of_input_points(num_in, num_out, seed):
+    points = np.random.default_rng(seed).normal(size=(num_in, 3))
+    out = resample_points(points, num_out, seed=seed)
+    assert out.shape == (num_out, 3) and out.dtype == np.float32
+    # Every output point is one of the input points.
+    distances = np.linalg.norm(out[:, None].astype(np.float64) - points[None], axis=-1).min(axis=1)
+    assert distances.max() < 1e-6
+    if num_in <= num_out:  # upsampling keeps every input point
+        np.testing.assert_allclose(out[:num_in], points.astype(np.float32))
+
+
+def test_resample_is_deterministic():
+    points = np.random.default_rng(0).normal(size=(50, 3))
+    np.testing.assert_array_equal(resample_points(points, 80, seed=3), resample_points(points, 80, seed=3))
+    many = np.random.default_rng(1).normal(size=(500, 3))
+    np.testing.assert_array_equal(resample_points(many, 64), resample_points(many, 64))
+
+
+def test_farthest_point_sampling_covers_clusters():
+    """Two far-apart clusters of very different sizes both survive FPS (a random subset would drop one)."""
+    rng = np.random.default_rng(0)
+    big, small = rng.normal(size=(1000, 3)) * 0.01, rng.normal(size=(5, 3)) * 0.01 + 5.0
+    sampled = resample_points(np.concatenate([big, small]), 8)
+    assert (sampled[:, 0] > 4.0).any() and (sampled[:, 0] < 1.0).any()
+
+
+def test_resample_crops_to_the_box():
+    points = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.5], [2.0, 0.0, 0.0], [0.2, 0.1, 0.9]] * 5)
+    out = resample_points(points, 16, crop_box=((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)))
+    assert (out <= 1.0).all() and (out >= 0.0).all()
+
+
+def test_resample_keeps_tensor_dtype_and_device():
+    points = torch.randn(300, 3, dtype=torch.float64)
+    out = resample_points(points, 100)
+    assert isinstance(out, torch.Tensor) and out.dtype == torch.float64 and out.shape == (100, 3)
+
+
+@pytest.mark.parametrize(
+    ("points", "kwargs", "match"),
+    [
+        (np.zeros((0, 3)), {}, "empty"),
+        (np.zeros((10, 2)), {}, r"\(N, 3\)"),
+        (np.full((10, 3), np.nan), {}, "NaN or inf"),
+        (np.full((10, 3), np.inf), {}, "NaN or inf"),
+        (np.zeros((10, 3)), {"crop_box": ((1.0, 1.0, 1.0), (2.0, 2.0, 2.0))}, "no point lies inside"),
+        (np.zeros((10, 3)), {"crop_box": ((1.0, 1.0, 1.0), (0.0, 2.0, 2.0))}, "minimum exceeds"),
+        (np.zeros((10, 3)), {"crop_box": ((0.0, 0.0), (1.0, 1.0))}, "crop_box must be"),
+    ],
+    ids=["empty", "two_columns", "nan", "inf", "crop_empty", "crop_inverted", "crop_shape"],
+)
+def test_resample_rejects_bad_input(points, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        resample_points(points, 8, **kwargs)
+
+
+def test_resample_rejects_bad_count():
+    with pytest.raises(ValueError, match="num_points must be >= 1"):
+        resample_points(np.zeros((10, 3)), 0)

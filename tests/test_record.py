@@ -1,0 +1,122 @@
+"""`lerobot-door-record`: the dataset it writes, appending, interruption and argument errors."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from lerobot_objectcentric.record import SEED_KEY, DoorRecordConfig, dataset_features, record
+
+# Short episodes keep the tests fast; the expert opens the door past 25 degrees well within them.
+SHORT = {"episode_length": 60, "observation_height": 64, "observation_width": 64}
+
+
+def _record(root: Path, **kwargs) -> LeRobotDataset:
+    cfg = DoorRecordConfig(repo_id="test/door", root=str(root), **{**SHORT, **kwargs})
+    record(cfg)
+    return LeRobotDataset("test/door", root=root)
+
+
+@pytest.fixture(scope="module")
+def two_episodes(tmp_path_factory) -> LeRobotDataset:
+    return _record(tmp_path_factory.mktemp("rec") / "door", num_episodes=2, seed=3)
+
+
+def test_recorded_dataset_has_declared_features(two_episodes):
+    ds = two_episodes
+    cfg = DoorRecordConfig(repo_id="test/door", **SHORT)
+    for key, ft in dataset_features(cfg).items():
+        assert key in ds.meta.features, key
+        assert tuple(ds.meta.features[key]["shape"]) == tuple(ft["shape"]), key
+    assert ds.meta.total_episodes == 2
+    assert ds.num_frames == 2 * SHORT["episode_length"]
+    item = ds[0]
+    assert item["observation.point_cloud"].shape == (1024, 3)
+    assert item["observation.point_cloud"].dtype == torch.float32
+    assert item["observation.scene_point_cloud"].shape == (1024, 3)
+    assert item["observation.state"].shape == (10,)
+    assert item["action"].shape == (10,)
+    assert item["observation.images.front"].shape == (3, 64, 64)
+    assert item["observation.images.front_depth"].shape == (3, 64, 64)
+    assert item["task"] == "Open the door."
+
+
+def test_contact_label_marks_points_near_the_grasp_point_on_every_frame(two_episodes):
+    labels = torch.stack([two_episodes[i]["observation.contact_label"] for i in range(0, 120, 7)])
+    assert labels.shape[1] == 1024
+    assert set(labels.unique().tolist()) <= {0.0, 1.0}
+    assert (labels.sum(dim=1) >= 1).all()
+    assert (labels.sum(dim=1) < 200).all()  # a small region of the handle, not the door
+
+
+def test_episode_seeds_are_recorded_and_distinct(two_episodes):
+    seeds = {int(two_episodes[i][SEED_KEY]) for i in (0, two_episodes.num_frames - 1)}
+    assert seeds == {3, 4}
+
+
+def test_recording_is_deterministic(tmp_path):
+    a = _record(tmp_path / "a", num_episodes=1, seed=11)
+    b = _record(tmp_path / "b", num_episodes=1, seed=11)
+    for i in (0, 30, 59):
+        for key in ("observation.state", "observation.point_cloud", "action", "observation.contact_label"):
+            torch.testing.assert_close(a[i][key], b[i][key], rtol=0, atol=0)
+
+
+def test_rerun_appends_new_seeds(tmp_path):
+    root = tmp_path / "door"
+    _record(root, num_episodes=1, seed=5)
+    ds = _record(root, num_episodes=1, seed=5)
+    assert ds.meta.total_episodes == 2
+    assert sorted({int(s) for s in np.ravel(ds.hf_dataset[SEED_KEY])}) == [5, 6]
+
+
+def test_append_with_other_sensing_settings_is_refused(tmp_path):
+    root = tmp_path / "door"
+    _record(root, num_episodes=1, seed=0)
+    with pytest.raises(ValueError, match=r"observation\.images\.front"):
+        _record(root, num_episodes=1, observation_height=32, observation_width=32)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"num_episodes": 0}, "num_episodes"),
+        ({"num_workers": 0}, "num_workers"),
+        ({"repo_id": "no_slash"}, "repo_id"),
+        ({"door_yaw_deg": 170.0}, "door_yaw_deg"),
+        ({"door_scale": 10.0}, "door_scale"),
+        ({"variation": 9}, "variation"),
+    ],
+)
+def test_bad_arguments_get_clear_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        DoorRecordConfig(**{"repo_id": "test/door", **kwargs})
+
+
+def test_interrupted_recording_stays_loadable(tmp_path):
+    root = tmp_path / "door"
+    cmd = [
+        sys.executable, "-m", "lerobot_objectcentric.record", "--repo_id=test/door", f"--root={root}",
+        "--num_episodes=50", "--episode_length=60", "--observation_height=64", "--observation_width=64",
+    ]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=os.environ, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 240
+    while (
+        not any((root / "data").glob("**/*.parquet")) and time.monotonic() < deadline and proc.poll() is None
+    ):
+        time.sleep(0.5)
+    assert proc.poll() is None, proc.stdout.read().decode()
+    proc.send_signal(signal.SIGINT)
+    out = proc.communicate(timeout=120)[0].decode()
+    assert "Interrupted" in out and "Recorded" in out, out
+    ds = LeRobotDataset("test/door", root=root)
+    assert 1 <= ds.meta.total_episodes < 50
+    assert ds.num_frames == ds.meta.total_episodes * 60
+    ds[ds.num_frames - 1]

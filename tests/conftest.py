@@ -11,3 +11,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("HF_HUB_DISABLE_TELEMETRY", "1")
 os.environ.setdefault("HF_LEROBOT_HOME", tempfile.mkdtemp(prefix="lerobot_home_"))
+
+# The local Hub server (`tests/hub_server/`) used by the push/pull tests.
+pytest_plugins = ["hub_server.fixtures"]

@@ -1,0 +1,1 @@
+"""LeRobot policy types added by the plugin, one sub-package each."""

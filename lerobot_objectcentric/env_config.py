@@ -16,9 +16,14 @@ class DoorSceneConfig:
     """The knobs of `gym_door/OpenDoor-v0`, shared by `--env.type=door` and `lerobot-door-record`.
 
     Placement: `variation` picks one of the four named door placements (1 = training placement); any of
-    `door_xy` [m], `door_yaw_deg` [deg], `door_scale`, `camera_xyz` [m], `camera_lookat` [m] given
-    overrides that part of the placement. Ranges are checked by `gym_door.variations`.
-    `obs_contact_label` adds the ground-truth contact label to the observations (oracle ablation only).
+    `door_xy` (where the closed door's handle is, top-down, base frame [m]), `door_yaw_deg` [deg],
+    `door_scale`, `camera_xyz` [m], `camera_lookat` [m] given overrides that part of the placement.
+    Ranges are those of `gym_door.variations`; a value outside gets a ValueError naming the knob.
+    `placement_noise` adds the per-episode noise (+-2 cm, +-3 deg).
+    Sensing: `obs_type` "full" (clouds and camera images), "clouds" (no colour render: faster, for the
+    point-cloud policies) or "state"; `cloud_render_scale` renders the depth deprojected into the clouds
+    this many times larger than the images. `obs_contact_label` adds the ground-truth contact label to the
+    observations (oracle ablation only).
     """
 
     fps: int = 10
@@ -31,30 +36,53 @@ class DoorSceneConfig:
     camera_xyz: list[float] | None = None
     camera_lookat: list[float] | None = None
     robot: str = "panda"
+    placement_noise: bool = True
     # Sensing
-    observation_height: int = 96
-    observation_width: int = 96
+    obs_type: str = "full"
+    observation_height: int = 128
+    observation_width: int = 128
+    cloud_render_scale: int = 1
     num_points: int = 1024
     scene_num_points: int = 1024
     obs_contact_label: bool = False
 
+    def __post_init__(self) -> None:
+        from gym_door import variations
+
+        variations.validate_fps(self.fps)
+        variations.resolve_placement(self.variation, self.door_xy, self.door_yaw_deg)
+        variations.validate_door_scale(self.door_scale)
+        variations.validate_camera(
+            self.camera_xyz or variations.DEFAULT_CAMERA_XYZ,
+            self.camera_lookat or variations.DEFAULT_CAMERA_LOOKAT,
+        )
+        if self.episode_length < 1:
+            raise ValueError(f"episode_length must be >= 1, got {self.episode_length}")
+
     def scene_kwargs(self) -> dict:
         """Constructor kwargs of `gym_door.env.DoorEnv` (the time limit is added by `gym.make`)."""
-        return {
+        kwargs = {
             "variation": self.variation,
             "door_xy": None if self.door_xy is None else tuple(self.door_xy),
             "door_yaw_deg": self.door_yaw_deg,
             "door_scale": self.door_scale,
-            "camera_xyz": None if self.camera_xyz is None else tuple(self.camera_xyz),
-            "camera_lookat": None if self.camera_lookat is None else tuple(self.camera_lookat),
             "robot": self.robot,
+            "placement_noise": self.placement_noise,
             "fps": self.fps,
+            "obs_type": self.obs_type,
             "observation_height": self.observation_height,
             "observation_width": self.observation_width,
+            "cloud_render_scale": self.cloud_render_scale,
             "num_points": self.num_points,
             "scene_num_points": self.scene_num_points,
             "obs_contact_label": self.obs_contact_label,
         }
+        # Unset camera knobs keep the env's default camera.
+        if self.camera_xyz is not None:
+            kwargs["camera_xyz"] = tuple(self.camera_xyz)
+        if self.camera_lookat is not None:
+            kwargs["camera_lookat"] = tuple(self.camera_lookat)
+        return kwargs
 
 
 @EnvConfig.register_subclass("door")
@@ -79,15 +107,20 @@ class DoorEnv(DoorSceneConfig, EnvConfig):
     )
 
     def __post_init__(self) -> None:
-        image = (self.observation_height, self.observation_width, 3)
+        super().__post_init__()
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(POSE_DIM,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(POSE_DIM,)),
-            "point_cloud": PolicyFeature(type=FeatureType.STATE, shape=(self.num_points, 3)),
-            "scene_point_cloud": PolicyFeature(type=FeatureType.STATE, shape=(self.scene_num_points, 3)),
-            "pixels/front": PolicyFeature(type=FeatureType.VISUAL, shape=image),
-            "pixels/front_depth": PolicyFeature(type=FeatureType.VISUAL, shape=image),
         }
+        if self.obs_type != "state":
+            self.features["point_cloud"] = PolicyFeature(type=FeatureType.STATE, shape=(self.num_points, 3))
+            self.features["scene_point_cloud"] = PolicyFeature(
+                type=FeatureType.STATE, shape=(self.scene_num_points, 3)
+            )
+        if self.obs_type == "full":
+            image = (self.observation_height, self.observation_width, 3)
+            self.features["pixels/front"] = PolicyFeature(type=FeatureType.VISUAL, shape=image)
+            self.features["pixels/front_depth"] = PolicyFeature(type=FeatureType.VISUAL, shape=image)
         if self.obs_contact_label:
             self.features["contact_label"] = PolicyFeature(type=FeatureType.STATE, shape=(self.num_points,))
 

@@ -21,6 +21,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import ACTION, HF_LEROBOT_HOME, OBS_IMAGES, OBS_STATE
 from tqdm import tqdm
 
+from gym_door.expert import DoorExpert
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD, OBS_SCENE_POINT_CLOUD
 from lerobot_objectcentric.env_config import POSE_DIM, DoorSceneConfig
 
@@ -57,6 +58,9 @@ class DoorRecordConfig(DoorSceneConfig):
     use_videos: bool = True
 
     def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.obs_type != "full":
+            raise ValueError(f"obs_type must be 'full' to record every observation, got {self.obs_type!r}")
         if "/" not in self.repo_id:
             raise ValueError(f"repo_id must look like 'user/name', got {self.repo_id!r}")
         for name in ("num_episodes", "num_workers"):
@@ -64,14 +68,6 @@ class DoorRecordConfig(DoorSceneConfig):
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.max_failures < 0:
             raise ValueError(f"max_failures must be >= 0, got {self.max_failures}")
-        # Fails fast with the knob's name and range, before any process starts.
-        gym.make(self.gym_id(), **self.scene_kwargs()).close()
-
-    @staticmethod
-    def gym_id() -> str:
-        import gym_door  # noqa: F401  (registers the id)
-
-        return "gym_door/OpenDoor-v0"
 
     @property
     def dataset_root(self) -> Path:
@@ -101,16 +97,21 @@ def dataset_features(cfg: DoorSceneConfig, use_videos: bool = True) -> dict[str,
 
 
 def simulate_episode(scene_kwargs: dict, episode_length: int, seed: int) -> tuple[int, list[dict] | None]:
-    """Run the scripted expert for one episode; return its frames, or None when it failed."""
-    from gym_door.expert import DoorExpert
+    """Run the scripted expert for one episode; return its frames, or None when it failed.
 
-    env = gym.make("gym_door/OpenDoor-v0", max_episode_steps=episode_length, **scene_kwargs)
+    The episode runs its full length (no termination on success), like the paper's T = 180 demonstrations,
+    which also teach the policy to hold the door open.
+    """
+    env = gym.make(
+        "gym_door/OpenDoor-v0", max_episode_steps=episode_length, terminate_on_success=False, **scene_kwargs
+    )
     try:
         obs, info = env.reset(seed=seed)
-        expert = DoorExpert(env.unwrapped)
+        expert = DoorExpert(env.unwrapped.fps)
+        expert.reset(env.unwrapped.privileged_state())
         frames, success = [], False
         for _ in range(episode_length):
-            action = expert.act()
+            action = expert.act(env.unwrapped.privileged_state())
             frames.append(_frame(obs, info, action, seed))
             obs, _, terminated, truncated, info = env.step(action)
             success = success or bool(info["is_success"])

@@ -15,7 +15,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot_objectcentric.record import SEED_KEY, DoorRecordConfig, dataset_features, record
 
 # Short episodes keep the tests fast; the expert opens the door past 25 degrees well within them.
-SHORT = {"episode_length": 60, "observation_height": 64, "observation_width": 64}
+SHORT = {"episode_length": 60, "observation_height": 64, "observation_width": 64, "cloud_render_scale": 2}
 
 
 def _record(root: Path, **kwargs) -> LeRobotDataset:
@@ -105,6 +105,7 @@ def test_interrupted_recording_stays_loadable(tmp_path):
     cmd = [
         sys.executable, "-m", "lerobot_objectcentric.record", "--repo_id=test/door", f"--root={root}",
         "--num_episodes=50", "--episode_length=60", "--observation_height=64", "--observation_width=64",
+        "--cloud_render_scale=2",
     ]  # fmt: skip
     proc = subprocess.Popen(cmd, env=os.environ, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     deadline = time.monotonic() + 240

@@ -1,0 +1,82 @@
+"""End-effector pose -> joint position targets by differential IK (mink), and gripper width -> ctrl.
+
+The IK runs on a separate arm-only model whose configuration is integrated from the previous solution
+(not reset to the measured joints each step), so contact forces that make the arm lag do not feed
+back into the targets; the solution is sent to the arm's position servos.
+"""
+
+import mink
+import mujoco
+import numpy as np
+
+from gym_door import constants as c
+
+# Reachable end-effector positions [m] in the base frame; targets outside are clamped onto this box.
+WORKSPACE_LOW = np.array([0.0, -0.7, 0.03])
+WORKSPACE_HIGH = np.array([0.95, 0.7, 1.0])
+# A target not reached by the IK solution within these tolerances counts as clamped (unreachable).
+POSITION_TOLERANCE = 0.02  # [m]
+ORIENTATION_TOLERANCE = 0.2  # [rad]
+
+
+class ArmController:
+    """Differential IK on the `pinch` site with posture regularisation, joint and velocity limits.
+
+    Args:
+        arm_model: arm-only model from `gym_door.scene.build_arm_model` (nq = 7).
+        control_dt: control period [s]; the joint velocity limits bound the motion within it.
+        iterations: IK iterations per control step (each integrates control_dt / iterations).
+    """
+
+    def __init__(self, arm_model: mujoco.MjModel, control_dt: float, iterations: int = 2):
+        self._configuration = mink.Configuration(arm_model)
+        self._frame_task = mink.FrameTask(
+            frame_name=c.EE_SITE, frame_type="site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3
+        )
+        self._posture_task = mink.PostureTask(arm_model, cost=1e-2)
+        velocities = dict(zip(c.ARM_JOINTS, c.ARM_MAX_VELOCITY, strict=True))
+        self._limits = [mink.ConfigurationLimit(arm_model), mink.VelocityLimit(arm_model, velocities)]
+        self._dt = control_dt / iterations
+        self._iterations = iterations
+
+    def reset(self, q: np.ndarray) -> None:
+        """Start from the arm joint positions q (7,) [rad]; they also become the posture target."""
+        self._configuration.update(np.asarray(q, dtype=np.float64).copy())
+        self._posture_task.set_target(self._configuration.q)
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of the `pinch` site at the current IK solution: position (3,) [m], rotation (3, 3)."""
+        transform = self._configuration.get_transform_frame_to_world(c.EE_SITE, "site")
+        return transform.translation(), transform.rotation().as_matrix()
+
+    def solve(self, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Move the IK solution towards the target pose (base frame) for one control step.
+
+        Returns:
+            q: (7,) joint position targets [rad].
+            clamped: the target lay outside the workspace box or was not reached within tolerance.
+        """
+        clipped = np.clip(position, WORKSPACE_LOW, WORKSPACE_HIGH)
+        clamped = not np.allclose(clipped, position)
+        target = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), clipped)
+        self._frame_task.set_target(target)
+        tasks = [self._frame_task, self._posture_task]
+        for _ in range(self._iterations):
+            try:
+                velocity = mink.solve_ik(
+                    self._configuration, tasks, self._dt, "daqp", 1e-3, limits=self._limits
+                )
+            except mink.NoSolutionFound:
+                return self._configuration.q.copy(), True
+            self._configuration.integrate_inplace(velocity, self._dt)
+        reached_pos, reached_rot = self.pose()
+        angle_error = np.arccos(np.clip((np.trace(reached_rot.T @ rotation) - 1) / 2, -1.0, 1.0))
+        clamped |= bool(np.linalg.norm(reached_pos - clipped) > POSITION_TOLERANCE)
+        clamped |= bool(angle_error > ORIENTATION_TOLERANCE)
+        return self._configuration.q.copy(), clamped
+
+
+def gripper_ctrl(width: float) -> float:
+    """Commanded opening [m] (0 closed .. 0.085 open) -> `fingers_actuator` ctrl (0 = open .. 255)."""
+    width = float(np.clip(width, 0.0, c.GRIPPER_MAX_WIDTH))
+    return c.GRIPPER_CTRL_MAX * (1.0 - width / c.GRIPPER_MAX_WIDTH)

@@ -1,0 +1,259 @@
+"""`DoorEnv`: a Franka Panda opens a hinged door by its handle, observed by one fixed camera."""
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from gym_door import constants as c
+from gym_door import scene, sensing
+from gym_door import variations as v
+from gym_door.controller import WORKSPACE_HIGH, WORKSPACE_LOW, ArmController, gripper_ctrl
+from gym_door.privileged import PrivilegedState, read_privileged_state
+from gym_door.rendering import CameraRenderer
+from gym_door.rotations import rot6d_to_matrix
+
+OBS_TYPES = ("full", "clouds", "state")
+CLOUD_BOUND = 5.0  # [m] every rendered geom is closer than this to the base
+GRASP_OFFSET_RANGE = 0.02  # [m] the grasp point is drawn uniformly within +-this along the bar, per episode
+
+
+class DoorEnv(gym.Env):
+    """Door opening with a position-controlled Panda: absolute end-effector targets executed by mink IK.
+
+    Action: float32 (10,) `[x, y, z, rot6d (6), gripper opening]`, target of the `pinch` site in the base
+    frame [m] and the pad distance [m] (0 closed, 0.085 open). Each control step runs the IK and
+    `0.002 s * round(1 / (fps * 0.002))` of physics, interpolating the joint targets. A target outside the
+    workspace box or not reachable is clamped and the episode goes on (`info["ik_clamped"]`).
+
+    Observations (`obs_type="full"`): `agent_pos` (10,), `point_cloud` (num_points, 3) of the door panel and
+    handle, `scene_point_cloud` (scene_num_points, 3), `pixels` {`front`, `front_depth`} uint8
+    (H, W, 3); `"clouds"` drops `pixels` (no colour render), `"state"` keeps only `agent_pos` and renders
+    nothing (fast; `info` then has no `contact_label`). Clouds come from one depth + segmentation render
+    of size (H, W) * cloud_render_scale: at the default 128 x 128 and camera the door covers ~1,500-2,700
+    pixels, so 1024 distinct door points are normally available (fewer are padded, see
+    `sensing.farthest_point_sample`).
+
+    Reward: 1.0 on every step once the door has been >= 25 deg open, else 0.0. With `terminate_on_success`
+    (the default, as in gym-aloha and gym-pusht) an episode terminates at the first such step, so an
+    evaluation does not simulate the hold phase; otherwise (the recorder, which keeps the paper's full
+    T = 180 steps) only the registered TimeLimit ends it, after 180 control steps.
+
+    Args:
+        variation: named door placement 1-4 (`gym_door.variations.VARIATIONS`).
+        fps: control rate [Hz], 10-20.
+        obs_type: "full", "clouds" or "state".
+        observation_height, observation_width: image size [px] of `pixels` and `render()`.
+        cloud_render_scale: the depth/segmentation image deprojected into the clouds is this many times
+            larger than the images (more door points at small image sizes).
+        num_points, scene_num_points: sizes of `point_cloud` and `scene_point_cloud`.
+        obs_contact_label: also put `contact_label` (num_points,) into observations (oracle ablation).
+        door_xy, door_yaw_deg: override the variation's placement: where the handle bar's centre is [m] and
+            the door's turn about it [deg] (ranges in `gym_door.variations`).
+        door_scale: uniform size factor of the door and frame (the handle keeps its size).
+        camera_xyz, camera_lookat: camera position and the point it looks at [m].
+        robot: arm model, "panda".
+        placement_noise: add the per-episode noise (+-2 cm, +-3 deg) to the placement.
+        terminate_on_success: end the episode as soon as the door is open (see Reward).
+        render_mode: "rgb_array".
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        variation: int = 1,
+        fps: int = 10,
+        obs_type: str = "full",
+        observation_height: int = 128,
+        observation_width: int = 128,
+        cloud_render_scale: int = 1,
+        num_points: int = 1024,
+        scene_num_points: int = 1024,
+        obs_contact_label: bool = False,
+        door_xy: tuple[float, float] | None = None,
+        door_yaw_deg: float | None = None,
+        door_scale: float = 1.0,
+        camera_xyz: tuple[float, float, float] = v.DEFAULT_CAMERA_XYZ,
+        camera_lookat: tuple[float, float, float] = v.DEFAULT_CAMERA_LOOKAT,
+        robot: str = "panda",
+        placement_noise: bool = True,
+        terminate_on_success: bool = True,
+        render_mode: str | None = "rgb_array",
+    ):
+        if obs_type not in OBS_TYPES:
+            raise ValueError(f"obs_type={obs_type!r} is unknown; choose one of {OBS_TYPES}.")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode={render_mode!r} is unsupported; use 'rgb_array'.")
+        for name, value in [
+            ("observation_height", observation_height),
+            ("observation_width", observation_width),
+            ("cloud_render_scale", cloud_render_scale),
+            ("num_points", num_points),
+            ("scene_num_points", scene_num_points),
+        ]:
+            if not (isinstance(value, int | np.integer) and value >= 1):
+                raise ValueError(f"{name}={value!r} must be a positive integer.")
+        if max(observation_height, observation_width) * cloud_render_scale > 640:
+            raise ValueError("observation size * cloud_render_scale must be <= 640 px (offscreen buffer).")
+        self.fps = v.validate_fps(fps)
+        self.placement = v.resolve_placement(variation, door_xy, door_yaw_deg)
+        self.door_scale = v.validate_door_scale(door_scale)
+        self._camera_xyz, self._camera_lookat = v.validate_camera(camera_xyz, camera_lookat)
+        self.variation, self.obs_type, self.render_mode = variation, obs_type, render_mode
+        self.placement_noise, self.obs_contact_label = placement_noise, obs_contact_label
+        self.terminate_on_success = terminate_on_success
+        self.image_size = (observation_height, observation_width)
+        self.cloud_size = (observation_height * cloud_render_scale, observation_width * cloud_render_scale)
+        self.num_points, self.scene_num_points = num_points, scene_num_points
+        self.metadata = {**self.metadata, "render_fps": self.fps}
+
+        self.model = scene.build_scene_model(self.door_scale, robot)
+        self.data = mujoco.MjData(self.model)
+        scene.place_camera(self.model, self._camera_xyz, self._camera_lookat)
+        self.n_substeps = max(1, round(1.0 / (self.fps * self.model.opt.timestep)))
+        self.controller = ArmController(
+            scene.build_arm_model(robot), self.n_substeps * self.model.opt.timestep
+        )
+        self._arm_qpos = np.array([self.model.joint(j).qposadr[0] for j in c.ARM_JOINTS])
+        self._arm_ctrl = np.array([self.model.actuator(a).id for a in c.ARM_ACTUATORS])
+        self._gripper_ctrl = self.model.actuator(c.GRIPPER_ACTUATOR).id
+        self._hinge_qpos = self.model.joint(c.HINGE_JOINT).qposadr[0]
+        self._door_geoms = np.array([self.model.geom(g).id for g in c.DOOR_GEOMS])
+        self._camera_id = self.model.camera(c.CAMERA).id
+        self._renderer: CameraRenderer | None = None
+        self._frame: np.ndarray | None = None
+        self.grasp_point_local = np.zeros(3)
+        self._is_success = False
+        self.observation_space = self._make_observation_space()
+        low = np.concatenate([WORKSPACE_LOW, -np.ones(6), [0.0]]).astype(np.float32)
+        high = np.concatenate([WORKSPACE_HIGH, np.ones(6), [c.GRIPPER_MAX_WIDTH]]).astype(np.float32)
+        self.action_space = spaces.Box(low, high, dtype=np.float32)
+
+    def _make_observation_space(self) -> spaces.Dict:
+        def cloud(n: int) -> spaces.Box:
+            return spaces.Box(-CLOUD_BOUND, CLOUD_BOUND, shape=(n, 3), dtype=np.float32)
+
+        low = np.array([-2.0] * 3 + [-1.0] * 6 + [0.0], dtype=np.float32)
+        high = np.array([2.0] * 3 + [1.0] * 6 + [0.1], dtype=np.float32)
+        obs = {"agent_pos": spaces.Box(low, high, dtype=np.float32)}
+        if self.obs_type != "state":
+            obs["point_cloud"] = cloud(self.num_points)
+            obs["scene_point_cloud"] = cloud(self.scene_num_points)
+            if self.obs_contact_label:
+                obs["contact_label"] = spaces.Box(0.0, 1.0, shape=(self.num_points,), dtype=np.float32)
+        if self.obs_type == "full":
+            image = spaces.Box(0, 255, shape=(*self.image_size, 3), dtype=np.uint8)
+            obs["pixels"] = spaces.Dict({"front": image, "front_depth": image})
+        return spaces.Dict(obs)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        mujoco.mj_resetData(self.model, self.data)
+        if self.placement_noise:
+            xy, yaw = v.sample_placement(self.placement, self.np_random)
+        else:
+            xy, yaw = np.asarray(self.placement.door_xy), np.deg2rad(self.placement.door_yaw_deg)
+        scene.place_door(self.model, xy, yaw)
+        self.grasp_point_local = np.array([0.0, self.np_random.uniform(-1, 1) * GRASP_OFFSET_RANGE, 0.0])
+        self.data.qpos[self._arm_qpos] = c.HOME_QPOS
+        self.data.ctrl[self._arm_ctrl] = c.HOME_QPOS
+        self.data.ctrl[self._gripper_ctrl] = gripper_ctrl(c.GRIPPER_MAX_WIDTH)
+        mujoco.mj_forward(self.model, self.data)
+        self.controller.reset(np.asarray(c.HOME_QPOS))
+        self._is_success = False
+        return self._observe(ik_clamped=False)
+
+    def step(self, action: np.ndarray):
+        action = self._check_action(action)
+        q_target, clamped = self.controller.solve(action[:3], rot6d_to_matrix(action[3:9]))
+        q_start = self.data.ctrl[self._arm_ctrl].copy()
+        self.data.ctrl[self._gripper_ctrl] = gripper_ctrl(action[9])
+        for k in range(1, self.n_substeps + 1):
+            # Ramp the joint targets over the control period: smoother than a step for the stiff servos.
+            self.data.ctrl[self._arm_ctrl] = q_start + (q_target - q_start) * (k / self.n_substeps)
+            mujoco.mj_step(self.model, self.data)
+        obs, info = self._observe(ik_clamped=clamped)
+        terminated = self.terminate_on_success and self._is_success
+        return obs, float(self._is_success), terminated, False, info
+
+    def _check_action(self, action: np.ndarray) -> np.ndarray:
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (10,):
+            raise ValueError(f"action must have shape (10,) [xyz, rot6d, gripper], got {action.shape}.")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite, got {action.tolist()}.")
+        return action
+
+    def _observe(self, ik_clamped: bool) -> tuple[dict[str, Any], dict[str, Any]]:
+        state = self.privileged_state()
+        self._is_success |= bool(state.door_angle >= c.SUCCESS_ANGLE)
+        self._frame = None
+        obs: dict[str, Any] = {"agent_pos": state.ee_pose}
+        info: dict[str, Any] = {
+            "is_success": self._is_success,
+            "door_angle": state.door_angle,
+            "door_pose": state.door_pose,
+            "handle_pose": state.handle_pose,
+            "grasp_point": state.grasp_point.astype(np.float32),
+            "ik_clamped": ik_clamped,
+        }
+        if self.obs_type != "state":
+            depth, cloud, scene_cloud = self._sense()
+            label = sensing.contact_label(cloud, state.grasp_point)
+            obs["point_cloud"], obs["scene_point_cloud"] = cloud, scene_cloud
+            info["contact_label"] = label
+            if self.obs_contact_label:
+                obs["contact_label"] = label
+            if self.obs_type == "full":
+                self._frame = self._get_renderer().rgb(self.data, *self.image_size)
+                # Nearest-neighbour downsampling of the larger sensing render to the image size.
+                k = self.cloud_size[0] // self.image_size[0]
+                depth = depth[k // 2 :: k, k // 2 :: k]
+                obs["pixels"] = {"front": self._frame, "front_depth": sensing.encode_depth(depth)}
+        return obs, info
+
+    def _sense(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Render depth + segmentation; return the depth [m] and the door and scene clouds (float32)."""
+        depth, geom_ids = self._get_renderer().depth_and_geoms(self.data, *self.cloud_size)
+        points = sensing.depth_to_points(
+            depth,
+            self.model.cam_fovy[self._camera_id],
+            self.data.cam_xpos[self._camera_id],
+            self.data.cam_xmat[self._camera_id].reshape(3, 3),
+        )
+        geom_ids = geom_ids.ravel()
+        door = np.isin(geom_ids, self._door_geoms)
+        seen = (geom_ids >= 0) & sensing.in_box(points, sensing.SCENE_BOX_LOW, sensing.SCENE_BOX_HIGH)
+        cloud = sensing.farthest_point_sample(points[door], self.num_points, self.np_random)
+        scene_cloud = sensing.farthest_point_sample(points[seen], self.scene_num_points, self.np_random)
+        return depth, cloud, scene_cloud
+
+    def _get_renderer(self) -> CameraRenderer:
+        if self._renderer is None:
+            size = max(*self.cloud_size, *self.image_size)
+            self._renderer = CameraRenderer(self.model, c.CAMERA, size, size)
+        return self._renderer
+
+    def privileged_state(self) -> PrivilegedState:
+        """Ground truth for the scripted expert and `info` (door angle and poses, this episode's grasp point)."""
+        return read_privileged_state(self.model, self.data, self.grasp_point_local)
+
+    def set_door_angle(self, angle: float) -> None:
+        """Put the hinge at `angle` [rad] at rest (tests, demos); success is judged at the next step."""
+        self.data.qpos[self._hinge_qpos] = angle
+        self.data.qvel[self.model.joint(c.HINGE_JOINT).dofadr[0]] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def render(self) -> np.ndarray:
+        """The `front` camera's colour image, uint8 (H, W, 3) (the observation's frame when there is one)."""
+        if self._frame is None:
+            self._frame = self._get_renderer().rgb(self.data, *self.image_size)
+        return self._frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,111 @@
+"""Offscreen rendering of the fixed camera: RGB of the visual meshes, depth + segmentation in one pass.
+
+`mujoco.Renderer` renders depth and segmentation in two passes; both come out of one segmentation pass
+(the colour buffer holds geom ids, the depth buffer the depth), which halves the cost of the point
+clouds on a CPU (llvmpipe). The sensing pass draws only the collision geoms (group 3 for the robot,
+group 0 for the door, frame and floor): ~4 ms instead of ~20 ms with all visual meshes.
+"""
+
+import atexit
+import weakref
+
+import mujoco
+import numpy as np
+
+RGB_GEOM_GROUPS = (0, 2)  # door scene + robot visual meshes
+SENSING_GEOM_GROUPS = (0, 3)  # door scene + robot collision geoms
+
+
+def _option(groups: tuple[int, ...]) -> mujoco.MjvOption:
+    option = mujoco.MjvOption()
+    option.geomgroup[:] = [int(i in groups) for i in range(len(option.geomgroup))]
+    option.sitegroup[:] = 0
+    return option
+
+
+class CameraRenderer:
+    """Renders one fixed camera of `model` at the given image sizes (each at most the offscreen buffer)."""
+
+    def __init__(self, model: mujoco.MjModel, camera: str, max_height: int, max_width: int):
+        self._model = model
+        self._gl = mujoco.GLContext(max_width, max_height)
+        self._gl.make_current()
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._context.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+        self._scene = mujoco.MjvScene(model, maxgeom=1000)
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._camera.fixedcamid = model.camera(camera).id
+        self._rgb_option = _option(RGB_GEOM_GROUPS)
+        self._sensing_option = _option(SENSING_GEOM_GROUPS)
+        # Free the context before MuJoCo's own exit hook terminates the EGL display (registered when the
+        # first context was made, so this later hook runs first); otherwise garbage collection at exit
+        # prints EGL errors. A weak reference keeps the hook from holding the renderer alive.
+        this = weakref.ref(self)
+        self._exit_hook = lambda: (renderer := this()) is not None and renderer.close()
+        atexit.register(self._exit_hook)
+
+    def rgb(self, data: mujoco.MjData, height: int, width: int) -> np.ndarray:
+        """Colour image, uint8 (height, width, 3), row 0 at the top."""
+        self._update(data, self._rgb_option)
+        rect = mujoco.MjrRect(0, 0, width, height)
+        mujoco.mjr_render(rect, self._scene, self._context)
+        out = np.empty((height, width, 3), dtype=np.uint8)
+        mujoco.mjr_readPixels(out, None, rect, self._context)
+        return np.flipud(out).copy()
+
+    def depth_and_geoms(self, data: mujoco.MjData, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """Metric depth along the optical axis and the geom id seen at each pixel.
+
+        Returns:
+            depth: float32 (height, width) [m] (the far plane where nothing is drawn).
+            geom_ids: int32 (height, width), -1 for the background.
+        """
+        self._update(data, self._sensing_option)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
+        rect = mujoco.MjrRect(0, 0, width, height)
+        mujoco.mjr_render(rect, self._scene, self._context)
+        colour = np.empty((height, width, 3), dtype=np.uint8)
+        zbuffer = np.empty((height, width), dtype=np.float32)
+        mujoco.mjr_readPixels(colour, zbuffer, rect, self._context)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = False
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = False
+        return np.flipud(self._linear_depth(zbuffer)), np.flipud(self._geom_ids(colour))
+
+    def close(self) -> None:
+        """Free the GL resources (safe to call twice)."""
+        if self._context is not None:
+            atexit.unregister(self._exit_hook)
+            self._gl.make_current()
+            self._context.free()
+            self._gl.free()
+            self._context = None
+
+    def _update(self, data: mujoco.MjData, option: mujoco.MjvOption) -> None:
+        self._gl.make_current()
+        mujoco.mjv_updateScene(
+            self._model, data, option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
+        )
+
+    def _linear_depth(self, zbuffer: np.ndarray) -> np.ndarray:
+        # Undo MuJoCo's reversed-Z OpenGL projection, as `mujoco.Renderer` does.
+        extent = self._model.stat.extent
+        znear = np.float32(self._model.vis.map.znear * extent)
+        zfar = np.float32(self._model.vis.map.zfar * extent)
+        c_coef = -(zfar + znear) / (zfar - znear)
+        d_coef = -(np.float32(2) * zfar * znear) / (zfar - znear)
+        c_coef = np.float32(-0.5) * c_coef - np.float32(0.5)
+        d_coef = np.float32(-0.5) * d_coef
+        return (d_coef / (zbuffer.astype(np.float64) + c_coef)).astype(np.float32)
+
+    def _geom_ids(self, colour: np.ndarray) -> np.ndarray:
+        # Colour = scene-geom index + 1 (0 = background); map it to the model geom id.
+        segid = colour[..., 0].astype(np.int32) | (colour[..., 1].astype(np.int32) << 8)
+        segid |= colour[..., 2].astype(np.int32) << 16
+        lookup = np.full(self._scene.ngeom + 1, -1, dtype=np.int32)
+        for geom in self._scene.geoms[: self._scene.ngeom]:
+            if geom.segid >= 0 and geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                lookup[geom.segid + 1] = geom.objid
+        return lookup[np.clip(segid, 0, self._scene.ngeom)]

@@ -1,0 +1,260 @@
+"""Tests of the MuJoCo door environment: spaces, determinism, success, placements, knobs, sensing."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from scipy.spatial.transform import Rotation
+
+import gym_door  # noqa: F401  (registers gym_door/OpenDoor-v0)
+from gym_door import sensing
+from gym_door import variations as v
+from gym_door.env import DoorEnv
+from gym_door.rotations import matrix_to_rot6d, quat_to_matrix, rot6d_to_matrix
+
+SMALL = {"observation_height": 64, "observation_width": 64}
+
+
+@pytest.fixture(scope="module")
+def full_env():
+    env = DoorEnv(terminate_on_success=False)
+    yield env
+    env.close()
+
+
+def hold(obs: dict) -> np.ndarray:
+    """An action that keeps the gripper where it is."""
+    return obs["agent_pos"].copy()
+
+
+def test_registered_env_has_time_limit_and_render_fps():
+    env = gym.make("gym_door/OpenDoor-v0", obs_type="state", fps=15)
+    assert env.spec.max_episode_steps == 180
+    assert env.unwrapped.metadata["render_fps"] == 15
+    env.close()
+
+
+def test_check_env_passes(full_env):
+    check_env(full_env, skip_render_check=True)
+
+
+def test_full_observation_shapes_and_dtypes(full_env):
+    obs, info = full_env.reset(seed=0)
+    assert full_env.observation_space.contains(obs)
+    assert obs["agent_pos"].shape == (10,) and obs["agent_pos"].dtype == np.float32
+    assert obs["point_cloud"].shape == (1024, 3) and obs["point_cloud"].dtype == np.float32
+    assert obs["scene_point_cloud"].shape == (1024, 3) and obs["scene_point_cloud"].dtype == np.float32
+    for key in ("front", "front_depth"):
+        assert obs["pixels"][key].shape == (128, 128, 3) and obs["pixels"][key].dtype == np.uint8
+    assert set(info) >= {
+        "is_success",
+        "door_angle",
+        "door_pose",
+        "handle_pose",
+        "grasp_point",
+        "contact_label",
+        "ik_clamped",
+    }
+    assert info["contact_label"].shape == (1024,) and info["contact_label"].dtype == np.float32
+    assert info["door_pose"].shape == (7,) and info["handle_pose"].shape == (7,)
+    frame = full_env.render()
+    assert frame.shape == (128, 128, 3) and frame.dtype == np.uint8
+
+
+@pytest.mark.parametrize("obs_type", ["clouds", "state"])
+def test_reduced_observation_types(obs_type):
+    env = DoorEnv(obs_type=obs_type, obs_contact_label=True, scene_num_points=512, **SMALL)
+    obs, info = env.reset(seed=0)
+    obs, *_, info = env.step(hold(obs))
+    assert env.observation_space.contains(obs)
+    assert "pixels" not in obs
+    if obs_type == "clouds":
+        assert obs["scene_point_cloud"].shape == (512, 3)
+        np.testing.assert_array_equal(obs["contact_label"], info["contact_label"])
+    else:
+        assert set(obs) == {"agent_pos"} and "contact_label" not in info
+    assert env.render().shape == (64, 64, 3)
+    env.close()
+
+
+def test_same_seed_gives_bitwise_identical_episode():
+    def rollout() -> list:
+        env = DoorEnv(variation=3, obs_type="clouds", **SMALL)
+        obs, _ = env.reset(seed=7)
+        frames = [obs]
+        target = hold(obs) + np.array([0.05, 0.02, -0.05, 0, 0, 0, 0, 0, 0, -0.03], dtype=np.float32)
+        for _ in range(3):
+            obs, *_ = env.step(target)
+            frames.append(obs)
+        state = np.concatenate([env.data.qpos, env.data.qvel])
+        env.close()
+        return [*frames, state]
+
+    first, second = rollout(), rollout()
+    for a, b in zip(first[:-1], second[:-1], strict=True):
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])
+    np.testing.assert_array_equal(first[-1], second[-1])
+
+
+def test_different_seeds_give_different_placements():
+    env = DoorEnv(obs_type="state")
+    poses = [env.reset(seed=seed)[1]["door_pose"] for seed in (0, 1)]
+    assert not np.allclose(poses[0], poses[1])
+
+
+def test_success_needs_25_degrees_and_stays_true(full_env):
+    obs, info = full_env.reset(seed=0)
+    assert not info["is_success"]
+    full_env.set_door_angle(np.deg2rad(24.0))
+    obs, reward, terminated, truncated, info = full_env.step(hold(obs))
+    assert not info["is_success"] and reward == 0.0
+    full_env.set_door_angle(np.deg2rad(26.0))
+    obs, reward, terminated, truncated, info = full_env.step(hold(obs))
+    assert info["is_success"] and reward == 1.0 and not (terminated or truncated)
+    full_env.set_door_angle(0.0)
+    obs, *_, info = full_env.step(hold(obs))
+    assert info["is_success"] and info["door_angle"] < np.deg2rad(1.0)
+
+
+def test_episode_terminates_on_success_by_default():
+    env = DoorEnv(obs_type="state")
+    obs, _ = env.reset(seed=0)
+    obs, _, terminated, _, _ = env.step(hold(obs))
+    assert not terminated
+    env.set_door_angle(np.deg2rad(26.0))
+    _, reward, terminated, truncated, info = env.step(hold(obs))
+    assert terminated and not truncated and info["is_success"] and reward == 1.0
+
+
+@pytest.mark.parametrize("variation", [1, 2, 3, 4])
+def test_door_is_placed_by_its_handle_and_stays_closed(variation):
+    env = DoorEnv(variation=variation, obs_type="state", placement_noise=False)
+    obs, info = env.reset(seed=0)
+    nominal = v.VARIATIONS[variation]
+    np.testing.assert_allclose(info["handle_pose"][:2], nominal.door_xy, atol=1e-6)
+    door_x_axis = quat_to_matrix(info["door_pose"][3:])[:, 0]
+    yaw = np.deg2rad(nominal.door_yaw_deg)
+    np.testing.assert_allclose(door_x_axis, [-np.cos(yaw), -np.sin(yaw), 0.0], atol=1e-6)
+    for _ in range(5):
+        obs, *_, info = env.step(hold(obs))
+    assert abs(info["door_angle"]) < np.deg2rad(0.5)
+
+
+@pytest.mark.parametrize("variation", [2, 3, 4])
+def test_test_variations_are_out_of_distribution(variation):
+    base, other = v.VARIATIONS[1], v.VARIATIONS[variation]
+    moved = np.linalg.norm(np.subtract(other.door_xy, base.door_xy))
+    turned = abs(other.door_yaw_deg - base.door_yaw_deg)
+    assert moved >= 0.15 or turned >= 20.0
+    v.resolve_placement(variation)  # inside the knob ranges
+
+
+def test_placement_noise_is_small_and_seeded():
+    nominal = v.VARIATIONS[1]
+    draws = [v.sample_placement(nominal, np.random.default_rng(seed)) for seed in range(20)]
+    for xy, yaw in draws:
+        assert np.all(np.abs(xy - nominal.door_xy) <= v.XY_NOISE)
+        assert abs(np.rad2deg(yaw)) <= v.YAW_NOISE_DEG
+    again = v.sample_placement(nominal, np.random.default_rng(3))
+    np.testing.assert_array_equal(again[0], draws[3][0])
+
+
+def test_knobs_override_the_variation():
+    placement = v.resolve_placement(2, door_xy=(0.5, 0.1), door_yaw_deg=-10.0)
+    assert placement == v.DoorPlacement(door_xy=(0.5, 0.1), door_yaw_deg=-10.0)
+    assert v.resolve_placement(2, door_yaw_deg=5.0).door_xy == v.VARIATIONS[2].door_xy
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"variation": 5}, r"variation=5 is unknown"),
+        ({"door_xy": (2.0, 0.0)}, r"door_xy=.*allowed \[0.45, 0.65\] x \[-0.3, 0.3\]"),
+        ({"door_xy": (0.5,)}, r"door_xy must have 2 values"),
+        ({"door_yaw_deg": 90.0}, r"door_yaw_deg=90.0 is out of range; allowed \[-30.0, 30.0\]"),
+        ({"door_scale": 2.0}, r"door_scale=2.0 is out of range; allowed \[0.8, 1.2\]"),
+        ({"camera_xyz": (0.0, 0.0, 9.0)}, r"camera_xyz=.*out of range"),
+        ({"camera_lookat": (float("nan"), 0.0, 0.5)}, r"camera_lookat=.*out of range"),
+        ({"camera_xyz": (0.5, 0.0, 1.2), "camera_lookat": (0.5, 0.0, 0.4)}, r"0.05 m apart"),
+        ({"fps": 30}, r"fps=30 is out of range; allowed integers \[10, 20\]"),
+        ({"robot": "ur5"}, r"robot='ur5' is not supported"),
+        ({"obs_type": "rgb"}, r"obs_type='rgb' is unknown"),
+        ({"num_points": 0}, r"num_points=0 must be a positive integer"),
+    ],
+)
+def test_bad_knobs_raise_value_error(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        DoorEnv(**kwargs)
+
+
+def test_bad_actions_raise_value_error(full_env):
+    obs, _ = full_env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(10,\)"):
+        full_env.step(np.zeros(7, dtype=np.float32))
+    bad = hold(obs)
+    bad[2] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        full_env.step(bad)
+
+
+def test_unreachable_target_is_clamped_and_episode_goes_on():
+    env = DoorEnv(obs_type="state")
+    obs, _ = env.reset(seed=0)
+    far = hold(obs)
+    far[:3] = [3.0, 0.0, 0.5]
+    obs, _, terminated, truncated, info = env.step(far)
+    assert info["ik_clamped"] and not (terminated or truncated)
+    obs, *_, info = env.step(hold(obs))
+    assert np.all(np.isfinite(obs["agent_pos"]))
+
+
+def test_rot6d_round_trip_and_orthonormality():
+    matrices = Rotation.random(64, random_state=0).as_matrix()
+    rot6d = matrix_to_rot6d(matrices)
+    assert rot6d.shape == (64, 6)
+    np.testing.assert_allclose(rot6d[:, :3], matrices[:, :, 0])
+    np.testing.assert_allclose(rot6d_to_matrix(rot6d), matrices, atol=1e-12)
+    noisy = rot6d_to_matrix(rot6d * 3.0 + np.random.default_rng(0).normal(0, 0.05, rot6d.shape))
+    np.testing.assert_allclose(
+        noisy @ np.swapaxes(noisy, -1, -2), np.broadcast_to(np.eye(3), noisy.shape), atol=1e-12
+    )
+    np.testing.assert_allclose(np.linalg.det(noisy), 1.0)
+    with pytest.raises(ValueError, match="parallel"):
+        rot6d_to_matrix(np.array([1.0, 0, 0, 2.0, 0, 0]))
+
+
+def test_contact_label_definition():
+    points = np.array([[0.0, 0, 0], [0.02, 0, 0], [0.5, 0, 0]])
+    np.testing.assert_array_equal(sensing.contact_label(points, np.zeros(3)), [1, 1, 0])
+    np.testing.assert_array_equal(sensing.contact_label(points, np.array([0.4, 0, 0])), [0, 0, 1])
+
+
+def test_contact_label_marks_the_handle_at_the_grasp_point(full_env):
+    obs, info = full_env.reset(seed=1)
+    label, cloud = info["contact_label"], obs["point_cloud"]
+    assert label.sum() >= 1
+    distance = np.linalg.norm(cloud - info["grasp_point"], axis=1)
+    assert np.all(distance[label == 1] <= sensing.CONTACT_RADIUS) or label.sum() == 1
+    assert distance[label == 1].max() <= 0.05
+
+
+def test_door_cloud_lies_on_the_door_and_scene_cloud_has_no_floor(full_env):
+    obs, info = full_env.reset(seed=2)
+    door_rotation = quat_to_matrix(info["door_pose"][3:])
+    local = (obs["point_cloud"] - info["door_pose"][:3]) @ door_rotation
+    # Panel: 2 cm thick, 45.5 cm wide, 80 cm tall; the handle sticks out <= 10.5 cm in front.
+    assert np.all(local[:, 0] >= -0.015) and np.all(local[:, 0] <= 0.11)
+    assert np.all(np.abs(local[:, 1]) <= 0.235) and np.all(np.abs(local[:, 2]) <= 0.405)
+    assert np.unique(obs["point_cloud"], axis=0).shape[0] == 1024
+    assert obs["scene_point_cloud"][:, 2].min() >= sensing.SCENE_BOX_LOW[2]
+
+
+def test_depth_encoding():
+    encoded = sensing.encode_depth(np.array([[0.0, 1.0], [2.0, 5.0]]))
+    assert encoded.shape == (2, 2, 3) and encoded.dtype == np.uint8
+    np.testing.assert_array_equal(encoded[..., 0], [[0, 128], [255, 255]])

@@ -1,8 +1,11 @@
 """Object-centric imitation learning for LeRobot.
 
 Importing this package registers everything the plugin adds to LeRobot: the `door` env config, the
-`objectcentric_act` and `dp3` policy types and their processor steps.
+`objectcentric_act` and `dp3` policy types and their processor steps. It also installs the column-wise
+dataset delta query of `dataset_patch` (LeRobot 0.6.1 converts whole rows; see there).
 """
 
-from lerobot_objectcentric import env_config, processors  # noqa: F401
+from lerobot_objectcentric import dataset_patch, env_config, processors  # noqa: F401
 from lerobot_objectcentric.policies import dp3, objectcentric_act  # noqa: F401
+
+dataset_patch.apply()

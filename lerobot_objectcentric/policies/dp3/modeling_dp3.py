@@ -19,6 +19,8 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot.utils.import_utils import require_package
 from torch import Tensor, nn
 
+from lerobot_objectcentric.hub_safety import VerifiedHubLoadMixin
+from lerobot_objectcentric.model_card import ObjectCentricModelCardMixin
 from lerobot_objectcentric.models.dp3_encoder import DP3Encoder
 
 from .configuration_dp3 import DP3Config
@@ -106,7 +108,7 @@ class DP3Model(DiffusionModel):
         return super().compute_loss({**batch, OBS_ENV_STATE: batch[self.config.point_cloud_key]})
 
 
-class DP3Policy(DiffusionPolicy):
+class DP3Policy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, DiffusionPolicy):
     """DP3 baseline: LeRobot's `DiffusionPolicy` with `DP3Model` and a point-cloud observation queue."""
 
     config_class = DP3Config

@@ -1,0 +1,219 @@
+"""Configuration of the object-centric ACT policy (paper sections 3.1-3.3)."""
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamWConfig
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from lerobot_objectcentric.constants import OBS_POINT_CLOUD
+
+POSE_DIM = 10  # [x, y, z, rot6d (6), gripper width]
+CONTACT_SOURCES = ("predicted", "oracle")
+CONTACT_POINT_MODES = ("argmax", "topk_mean")
+
+
+@PreTrainedConfig.register_subclass("objectcentric_act")
+@dataclass
+class ObjectCentricACTConfig(PreTrainedConfig):
+    """Configuration of `ObjectCentricACTPolicy`: PointNet contact segmentation + DP3 cloud encoder + ACT CVAE,
+    predicting end-effector pose chunks in the contact frame A_t.
+
+    Defaults are the paper's (ACT's where the paper follows ACT). Inputs: `observation.point_cloud` (N, 3) of the
+    door in the base frame and `observation.state` (10,) pose vector; `observation.contact_label` (N,) in
+    training (and at inference with `contact_source="oracle"`). Output: `action` (10,) pose vector. Other
+    dataset features (images, scene cloud) are ignored.
+
+    Args:
+        n_obs_steps: Observation steps per prediction; only 1 is supported.
+        chunk_size: Actions predicted per chunk (k; paper 100).
+        n_action_steps: Actions executed from each chunk before predicting again (paper: k, open loop).
+        normalization_mapping: LeRobot normaliser modes per feature type. All IDENTITY: the frame transforms
+            happen inside the policy, after the normaliser, and the contact-frame quantities are metric and O(1);
+            the loss weights `lambda_*` balance them instead.
+        num_points: Points per cloud after the point-cloud processor step (paper 1024).
+        crop_box: Optional workspace crop of the incoming cloud, [[x_min, y_min, z_min], [x_max, y_max, z_max]]
+            [m] in the base frame, applied by the point-cloud step before sampling; None = no crop.
+        use_object_frame: Express state and actions in the contact frame A_t (the method). False = ablation: the
+            same network in the base frame (R = I, p* = 0, cloud not centred, so the door's position stays
+            visible to the policy).
+        contact_source: Where p* comes from at inference: "predicted" (the PointNet, algorithm 3.2) or "oracle"
+            (`observation.contact_label`, needs the env's `obs_contact_label=True`). Training always uses labels.
+        contact_point_mode: How the PointNet's scores give p* at inference: "argmax" (paper, algorithm 3.2 line 6:
+            the most confident point) or "topk_mean" (contact-probability-weighted mean of the `contact_topk`
+            most confident points; closer to the training target, the mean of the labelled points, and less
+            sensitive to one outlier point).
+        contact_topk: Points averaged by "topk_mean".
+        pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed
+            per-point feature, the last the global feature.
+        pointnet_head_widths: PointNet segmentation-head widths before the 2-class output (Qi et al. 2017).
+        pointnet_input_transform: Use the 3x3 input T-Net.
+        feature_transform_reg_weight: Weight of ||I - A A^T||^2 (paper 0.001).
+        segmentation_loss_weight: Weight of the segmentation loss in the total loss. It only reaches the PointNet
+            (the frame in training comes from labels), so it sets the PointNet's loss scale, not a trade-off.
+        contact_class_weight: NLL weight of the contact class relative to non-contact (1.0). None = per-batch
+            inverse class frequency (balanced: each class contributes half of the loss), which adapts to the
+            contact-region size; ~30 contact points among 1024 would otherwise let "all non-contact" reach
+            97% accuracy.
+        dp3_hidden: DP3 encoder per-point MLP widths (paper 64-128-256).
+        dp3_out_channels: DP3 cloud feature size (paper 64).
+        pre_norm, dim_model, n_heads, dim_feedforward, feedforward_activation, n_encoder_layers,
+        n_decoder_layers, latent_dim, n_vae_encoder_layers, dropout, kl_weight, temporal_ensemble_coeff:
+            As in LeRobot's `ACTConfig` (same names: `ACTEncoder`/`ACTDecoder` read them from this config).
+            `kl_weight` is the paper's beta.
+        lambda_position, lambda_rotation, lambda_width: lambda_p, lambda_r, lambda_w of algorithm 3.1. The paper
+            balances the three MSE terms "at one tenth of training"; without a finished run to read that off,
+            the defaults are ~1 / variance of each component in the contact frame on recorded door
+            demonstrations (`lerobot-door-record`, variation 1: per-dimension variances of p^A 2.5e-3 m^2,
+            rot6d^A 1.6e-3, w 1.8e-3 m^2 -> 400, 600, 500), so each term is an MSE in units of its spread, as
+            ACT's mean-std normalised targets are, and beta keeps ACT's meaning.
+        optimizer_lr: AdamW learning rate of the CVAE and DP3 encoder (ACT: 1e-5).
+        optimizer_weight_decay: AdamW weight decay (ACT: 1e-4).
+        optimizer_lr_segmentation: Learning rate of the PointNet (Qi et al. 2017: 1e-3; the paper trains it
+            separately and does not give one).
+    """
+
+    # Input / output structure.
+    n_obs_steps: int = 1
+    chunk_size: int = 100
+    n_action_steps: int = 100
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.IDENTITY,
+            "ACTION": NormalizationMode.IDENTITY,
+        }
+    )
+
+    # Point cloud (pre-processor).
+    num_points: int = 1024
+    crop_box: list[list[float]] | None = None
+
+    # Object-centric frame and contact point.
+    use_object_frame: bool = True
+    contact_source: str = "predicted"
+    contact_point_mode: str = "argmax"
+    contact_topk: int = 8
+
+    # PointNet contact segmentation.
+    pointnet_widths: tuple[int, ...] = (64, 128, 512, 2048)
+    pointnet_head_widths: tuple[int, ...] = (512, 256, 128)
+    pointnet_input_transform: bool = True
+    feature_transform_reg_weight: float = 0.001
+    segmentation_loss_weight: float = 1.0
+    contact_class_weight: float | None = None
+
+    # DP3 point-cloud encoder.
+    dp3_hidden: tuple[int, ...] = (64, 128, 256)
+    dp3_out_channels: int = 64
+
+    # Transformer layers (names as in ACTConfig).
+    pre_norm: bool = False
+    dim_model: int = 512
+    n_heads: int = 8
+    dim_feedforward: int = 3200
+    feedforward_activation: str = "relu"
+    n_encoder_layers: int = 4
+    # Note: Although the original ACT implementation has 7 for `n_decoder_layers`, there is a bug in the code
+    # that means only the first layer is used; LeRobot matches it with 1, and so do we.
+    # See https://github.com/tonyzhaozh/act/issues/25#issue-2258740521.
+    n_decoder_layers: int = 1
+    # VAE.
+    latent_dim: int = 32
+    n_vae_encoder_layers: int = 4
+
+    # Inference.
+    # None = open-loop chunks (algorithm 3.2). ACT's value when ensembling is 0.01 (needs n_action_steps=1).
+    temporal_ensemble_coeff: float | None = None
+
+    # Training and loss computation.
+    dropout: float = 0.1
+    kl_weight: float = 10.0
+    lambda_position: float = 400.0
+    lambda_rotation: float = 600.0
+    lambda_width: float = 500.0
+
+    # Training preset.
+    optimizer_lr: float = 1e-5
+    optimizer_weight_decay: float = 1e-4
+    optimizer_lr_segmentation: float = 1e-3
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.temporal_ensemble_coeff is not None and self.n_action_steps > 1:
+            raise NotImplementedError(
+                "`n_action_steps` must be 1 when using temporal ensembling (the policy is queried every step), "
+                f"got n_action_steps={self.n_action_steps}."
+            )
+        if not 1 <= self.n_action_steps <= self.chunk_size:
+            raise ValueError(
+                f"`n_action_steps` must be in [1, chunk_size={self.chunk_size}], got {self.n_action_steps}."
+            )
+        if self.n_obs_steps != 1:
+            raise ValueError(f"Only one observation step is supported, got n_obs_steps={self.n_obs_steps}.")
+        if self.contact_source not in CONTACT_SOURCES:
+            raise ValueError(
+                f"`contact_source` must be one of {CONTACT_SOURCES}, got {self.contact_source!r}."
+            )
+        if self.contact_point_mode not in CONTACT_POINT_MODES:
+            raise ValueError(
+                f"`contact_point_mode` must be one of {CONTACT_POINT_MODES}, got {self.contact_point_mode!r}."
+            )
+        if not 1 <= self.contact_topk <= self.num_points:
+            raise ValueError(f"`contact_topk` must be in [1, num_points], got {self.contact_topk}.")
+        if self.crop_box is not None and [len(corner) for corner in self.crop_box] != [3, 3]:
+            raise ValueError(
+                f"`crop_box` must be [[x_min, y_min, z_min], [x_max, y_max, z_max]], got {self.crop_box}."
+            )
+        if self.dim_model % self.n_heads != 0:
+            raise ValueError(
+                f"`dim_model` ({self.dim_model}) must be divisible by `n_heads` ({self.n_heads})."
+            )
+
+    def get_optimizer_preset(self) -> AdamWConfig:
+        return AdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        """Check the features this policy needs, with errors naming the key and what was received."""
+        inputs = self.input_features or {}
+        if OBS_POINT_CLOUD not in inputs:
+            raise ValueError(
+                f"objectcentric_act needs the input feature '{OBS_POINT_CLOUD}' (N, 3) (the door's point cloud); "
+                f"got input features {sorted(inputs)}."
+            )
+        cloud_shape = tuple(inputs[OBS_POINT_CLOUD].shape)
+        if len(cloud_shape) != 2 or cloud_shape[-1] != 3:
+            raise ValueError(f"'{OBS_POINT_CLOUD}' must have shape (N, 3), got {cloud_shape}.")
+        if OBS_STATE not in inputs:
+            raise ValueError(
+                f"objectcentric_act needs the input feature '{OBS_STATE}' ({POSE_DIM},) (end-effector pose "
+                f"vector); got input features {sorted(inputs)}."
+            )
+        state_shape = tuple(inputs[OBS_STATE].shape)
+        if state_shape != (POSE_DIM,):
+            raise ValueError(
+                f"'{OBS_STATE}' must have shape ({POSE_DIM},) [x, y, z, rot6d, width], got {state_shape}."
+            )
+        outputs = self.output_features or {}
+        if ACTION not in outputs:
+            raise ValueError(f"objectcentric_act needs the output feature '{ACTION}'; got {sorted(outputs)}.")
+        action_shape = tuple(outputs[ACTION].shape)
+        if action_shape != (POSE_DIM,):
+            raise ValueError(
+                f"'{ACTION}' must have shape ({POSE_DIM},) [x, y, z, rot6d, width], got {action_shape}."
+            )
+
+    @property
+    def observation_delta_indices(self) -> None:
+        return None
+
+    @property
+    def action_delta_indices(self) -> list:
+        return list(range(self.chunk_size))
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None

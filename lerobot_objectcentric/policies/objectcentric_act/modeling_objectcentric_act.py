@@ -1,0 +1,394 @@
+"""Object-centric ACT policy (paper sections 3.1-3.3, algorithms 3.1 and 3.2).
+
+A PointNet segments the door cloud into contact / non-contact points; the contact point p* and the door
+rotation R (world-to-door, from the pre-processor's bounding-box step) define the contact frame A_t. State and
+action chunks are expressed in A_t, the cloud is normalised by R about its centroid and encoded by a DP3
+encoder, and an ACT-style CVAE predicts a chunk of k poses in A_t that goes back to the base frame with the
+(R, p*) of the observation it was predicted from.
+
+The frame transforms live here, not in processor steps: at inference p* comes from this policy's own PointNet,
+and only the policy knows which queued action came from which chunk (the door turns while it opens, so the
+current frame would be the wrong one for older actions).
+"""
+
+from collections import deque
+from itertools import chain
+
+import torch
+import torch.nn.functional as F
+from lerobot.policies.act.modeling_act import (
+    ACTDecoder,
+    ACTEncoder,
+    ACTTemporalEnsembler,
+    create_sinusoidal_pos_embedding,
+)
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor, nn
+
+from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_DOOR_ROTATION, OBS_POINT_CLOUD
+from lerobot_objectcentric.geometry import normalize_cloud, pose_from_contact_frame, pose_to_contact_frame
+from lerobot_objectcentric.hub_safety import VerifiedHubLoadMixin
+from lerobot_objectcentric.model_card import ObjectCentricModelCardMixin
+from lerobot_objectcentric.models.dp3_encoder import DP3Encoder
+from lerobot_objectcentric.models.pointnet import PointNetSegmentation, feature_transform_regularizer
+from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentric_act import (
+    POSE_DIM,
+    ObjectCentricACTConfig,
+)
+
+SEGMENTATION_PREFIX = "model.segmentation."
+
+
+class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, PreTrainedPolicy):
+    """Object-centric imitation policy for articulated-object manipulation (door opening)."""
+
+    config_class = ObjectCentricACTConfig
+    name = "objectcentric_act"
+
+    def __init__(self, config: ObjectCentricACTConfig, **kwargs):
+        """
+        Args:
+            config: Policy configuration; its features must pass `validate_features()`.
+            **kwargs: Ignored (LeRobot's factory passes `dataset_stats` and `dataset_meta`; the normaliser lives
+                in the processors).
+        """
+        super().__init__(config)
+        config.validate_features()
+        self.config = config
+        self.model = ObjectCentricACT(config)
+        if config.temporal_ensemble_coeff is not None:
+            self.temporal_ensembler = ACTTemporalEnsembler(config.temporal_ensemble_coeff, config.chunk_size)
+        self.reset()
+
+    def get_optim_params(self) -> list[dict]:
+        """Two parameter groups: the PointNet at its own learning rate (it has its own loss), the rest."""
+        named = [(n, p) for n, p in self.named_parameters() if p.requires_grad]
+        return [
+            {"params": [p for n, p in named if not n.startswith(SEGMENTATION_PREFIX)]},
+            {
+                "params": [p for n, p in named if n.startswith(SEGMENTATION_PREFIX)],
+                "lr": self.config.optimizer_lr_segmentation,
+            },
+        ]
+
+    def reset(self):
+        """Clear the action queue (or the temporal ensemble); call at every environment reset."""
+        if self.config.temporal_ensemble_coeff is not None:
+            self.temporal_ensembler.reset()
+        else:
+            self._action_queue = deque(maxlen=self.config.n_action_steps)
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """Return the next base-frame action (B, 10), predicting a new chunk every `n_action_steps` steps.
+
+        Queued actions were converted to the base frame with the frame of the observation they were predicted
+        from (algorithm 3.2, lines 10-11), so later observations do not change them.
+        """
+        self.eval()
+        if self.config.temporal_ensemble_coeff is not None:
+            return self.temporal_ensembler.update(self.predict_action_chunk(batch))
+        if len(self._action_queue) == 0:
+            actions = self.predict_action_chunk(batch)[:, : self.config.n_action_steps]
+            # (B, n_action_steps, 10) -> queue of n_action_steps tensors (B, 10).
+            self._action_queue.extend(actions.transpose(0, 1))
+        return self._action_queue.popleft()
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """Predict a chunk of base-frame actions (B, chunk_size, 10) with z = 0 (algorithm 3.2, lines 5-10)."""
+        self.eval()
+        points = batch[OBS_POINT_CLOUD]
+        rotation = self._rotation(batch)
+        if not self.config.use_object_frame:
+            contact_point = points.new_zeros(points.shape[0], 3)
+        elif self.config.contact_source == "oracle":
+            contact_point = contact_point_from_labels(points, _contact_labels(batch))
+        else:
+            log_probs, _ = self.model.segmentation(normalize_cloud(points, rotation))
+            contact_point = contact_point_from_scores(
+                points, log_probs[..., 1], self.config.contact_point_mode, self.config.contact_topk
+            )
+        state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
+        actions = self.model(state, self._encoder_cloud(points, rotation))[0]
+        return pose_from_contact_frame(actions, rotation, contact_point)
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
+        """Training loss of algorithm 3.1: weighted pose MSE + beta KL in A_t, plus the segmentation loss.
+
+        The frame uses the labelled contact point, so the CVAE loss sends no gradient into the PointNet, which
+        learns from its own loss only (line 11 of algorithm 3.1); every parameter is used in every call
+        (data-parallel training needs that).
+        """
+        points = batch[OBS_POINT_CLOUD]
+        labels = _contact_labels(batch)
+        rotation = self._rotation(batch)
+        log_probs, feature_transform = self.model.segmentation(normalize_cloud(points, rotation))
+        if self.config.use_object_frame:
+            contact_point = contact_point_from_labels(points, labels)
+        else:
+            contact_point = points.new_zeros(points.shape[0], 3)
+        state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
+        target = pose_to_contact_frame(batch[ACTION], rotation, contact_point)  # (B, k, 10)
+        is_pad = batch.get("action_is_pad")
+        if is_pad is None:
+            is_pad = torch.zeros(target.shape[:2], dtype=torch.bool, device=target.device)
+        actions_hat, (mu, log_sigma_x2) = self.model(
+            state, self._encoder_cloud(points, rotation), target, is_pad
+        )
+
+        reconstruction, loss_dict = self._reconstruction_loss(actions_hat, target, is_pad)
+        # KL(q(z | a, o) || N(0, I)), summed over latent dimensions, averaged over the batch (as in ACT).
+        kld = (-0.5 * (1 + log_sigma_x2 - mu.pow(2) - log_sigma_x2.exp())).sum(-1).mean()
+        nll = self._segmentation_nll(log_probs, labels)
+        regularizer = feature_transform_regularizer(feature_transform)
+        segmentation = nll + self.config.feature_transform_reg_weight * regularizer
+        loss = (
+            reconstruction + self.config.kl_weight * kld + self.config.segmentation_loss_weight * segmentation
+        )
+
+        with torch.no_grad():
+            predicted = contact_point_from_scores(points, log_probs[..., 1], "argmax", 1)
+            contact_error = (predicted - contact_point_from_labels(points, labels)).norm(dim=-1).mean()
+        loss_dict |= {
+            "reconstruction_loss": reconstruction.item(),
+            "kld_loss": kld.item(),
+            "segmentation_nll": nll.item(),
+            "feature_transform_reg": regularizer.item(),
+            "contact_error_m": contact_error.item(),
+        }
+        return loss, loss_dict
+
+    def _reconstruction_loss(
+        self, actions_hat: Tensor, target: Tensor, is_pad: Tensor
+    ) -> tuple[Tensor, dict]:
+        """lambda_p MSE(p) + lambda_r MSE(rot6d) + lambda_w MSE(w) over the non-padded steps."""
+        valid = (~is_pad).unsqueeze(-1).to(actions_hat.dtype)  # (B, k, 1)
+        squared = (actions_hat - target).pow(2) * valid
+
+        def masked_mean(part: slice) -> Tensor:
+            return squared[..., part].sum() / (valid.sum() * (part.stop - part.start)).clamp_min(1)
+
+        position, rotation, width = (
+            masked_mean(slice(0, 3)),
+            masked_mean(slice(3, 9)),
+            masked_mean(slice(9, 10)),
+        )
+        loss = (
+            self.config.lambda_position * position
+            + self.config.lambda_rotation * rotation
+            + self.config.lambda_width * width
+        )
+        return loss, {
+            "position_mse": position.item(),
+            "rotation_mse": rotation.item(),
+            "width_mse": width.item(),
+        }
+
+    def _segmentation_nll(self, log_probs: Tensor, labels: Tensor) -> Tensor:
+        """Class-weighted NLL of the per-point contact labels (see `contact_class_weight`)."""
+        target = (labels > 0.5).long().reshape(-1)
+        if self.config.contact_class_weight is None:
+            # Inverse class frequency of this batch: with `nll_loss`'s weighted mean, each class counts half.
+            counts = torch.bincount(target, minlength=2).to(log_probs.dtype).clamp_min(1)
+            weight = counts.sum() / (2 * counts)
+        else:
+            weight = log_probs.new_tensor([1.0, self.config.contact_class_weight])
+        return F.nll_loss(log_probs.reshape(-1, 2), target, weight=weight)
+
+    def _rotation(self, batch: dict[str, Tensor]) -> Tensor:
+        """World-to-door rotation R (B, 3, 3); the identity for the base-frame ablation."""
+        points = batch[OBS_POINT_CLOUD]
+        if not self.config.use_object_frame:
+            return torch.eye(3, dtype=points.dtype, device=points.device).expand(points.shape[0], 3, 3)
+        if OBS_DOOR_ROTATION not in batch:
+            raise ValueError(
+                f"'{OBS_DOOR_ROTATION}' is missing from the batch: it is written by the policy's pre-processor "
+                "(step 'objectcentric_door_pose'); run the batch through it first."
+            )
+        return batch[OBS_DOOR_ROTATION].to(points.dtype)
+
+    def _encoder_cloud(self, points: Tensor, rotation: Tensor) -> Tensor:
+        """Cloud seen by the DP3 encoder: P' = R (P - centroid); the raw base-frame cloud in the ablation, so
+        that the base-frame policy still sees where the door is."""
+        return normalize_cloud(points, rotation) if self.config.use_object_frame else points
+
+
+class ObjectCentricACT(nn.Module):
+    """The networks of the policy: PointNet segmentation (f_psi), DP3 cloud encoder, and ACT's CVAE with
+    encoder q_phi(z | a^A, o^A) over [CLS, state, actions] tokens and decoder pi_theta over [z, state, cloud]
+    tokens (ACT's transformer encoder + a decoder with `chunk_size` learned queries).
+    """
+
+    def __init__(self, config: ObjectCentricACTConfig):
+        super().__init__()
+        self.config = config
+        d = config.dim_model
+        self.segmentation = PointNetSegmentation(
+            widths=tuple(config.pointnet_widths),
+            head_widths=tuple(config.pointnet_head_widths),
+            input_transform=config.pointnet_input_transform,
+        )
+        self.cloud_encoder = DP3Encoder(3, config.dp3_out_channels, tuple(config.dp3_hidden))
+
+        # CVAE encoder (training only), BERT-style: the CLS output gives [mu, 2 log sigma] of z.
+        self.vae_encoder = ACTEncoder(config, is_vae_encoder=True)
+        self.vae_encoder_cls_embed = nn.Embedding(1, d)
+        self.vae_encoder_state_input_proj = nn.Linear(POSE_DIM, d)
+        self.vae_encoder_action_input_proj = nn.Linear(POSE_DIM, d)
+        self.vae_encoder_latent_output_proj = nn.Linear(d, 2 * config.latent_dim)
+        self.register_buffer(
+            "vae_encoder_pos_enc",
+            create_sinusoidal_pos_embedding(2 + config.chunk_size, d).unsqueeze(1),  # (2 + k, 1, D)
+            persistent=False,
+        )
+
+        # CVAE decoder (the policy): transformer over [z, state, cloud] tokens.
+        self.encoder = ACTEncoder(config)
+        self.decoder = ACTDecoder(config)
+        self.encoder_latent_input_proj = nn.Linear(config.latent_dim, d)
+        self.encoder_state_input_proj = nn.Linear(POSE_DIM, d)
+        self.encoder_cloud_input_proj = nn.Linear(config.dp3_out_channels, d)
+        self.encoder_pos_embed = nn.Embedding(3, d)
+        self.decoder_pos_embed = nn.Embedding(config.chunk_size, d)
+        self.action_head = nn.Linear(d, POSE_DIM)
+
+        # As ACT: Xavier initialisation of the transformers.
+        for p in chain(self.vae_encoder.parameters(), self.encoder.parameters(), self.decoder.parameters()):
+            if p.dim() > 1:
+                nn.init.xavier_uniform_(p)
+
+    def encode_latent(self, state: Tensor, actions: Tensor, is_pad: Tensor) -> tuple[Tensor, Tensor]:
+        """q_phi(z | a^A_{t:t+k}, o^A_t).
+
+        Args:
+            state: (B, 10) state in A_t.
+            actions: (B, k, 10) target chunk in A_t.
+            is_pad: (B, k) True where the chunk runs past the episode end (masked as keys).
+
+        Returns:
+            mu, log_sigma_x2: (B, latent_dim) each; log_sigma_x2 = 2 log sigma (ACT's parametrisation).
+        """
+        batch_size = state.shape[0]
+        tokens = torch.cat(
+            [
+                self.vae_encoder_cls_embed.weight.expand(batch_size, 1, -1),  # (B, 1, D)
+                self.vae_encoder_state_input_proj(state).unsqueeze(1),  # (B, 1, D)
+                self.vae_encoder_action_input_proj(actions),  # (B, k, D)
+            ],
+            dim=1,
+        )
+        not_pad = torch.zeros((batch_size, 2), dtype=torch.bool, device=state.device)
+        cls_out = self.vae_encoder(
+            tokens.transpose(0, 1),
+            pos_embed=self.vae_encoder_pos_enc,
+            key_padding_mask=torch.cat([not_pad, is_pad], dim=1),
+        )[0]  # (B, D)
+        params = self.vae_encoder_latent_output_proj(cls_out)
+        return params[:, : self.config.latent_dim], params[:, self.config.latent_dim :]
+
+    def decode(self, state: Tensor, cloud: Tensor, latent: Tensor) -> Tensor:
+        """pi_theta(a^A_{t:t+k} | o^A_t, z).
+
+        Args:
+            state: (B, 10) state in A_t.
+            cloud: (B, N, 3) normalised cloud.
+            latent: (B, latent_dim) style variable z.
+
+        Returns:
+            (B, chunk_size, 10) actions in A_t.
+        """
+        tokens = torch.stack(
+            [
+                self.encoder_latent_input_proj(latent),
+                self.encoder_state_input_proj(state),
+                self.encoder_cloud_input_proj(self.cloud_encoder(cloud)),
+            ],
+            dim=0,
+        )  # (3, B, D)
+        pos_embed = self.encoder_pos_embed.weight.unsqueeze(1)  # (3, 1, D)
+        encoder_out = self.encoder(tokens, pos_embed=pos_embed)
+        queries = torch.zeros(
+            (self.config.chunk_size, state.shape[0], self.config.dim_model),
+            dtype=tokens.dtype,
+            device=tokens.device,
+        )
+        decoder_out = self.decoder(
+            queries,
+            encoder_out,
+            encoder_pos_embed=pos_embed,
+            decoder_pos_embed=self.decoder_pos_embed.weight.unsqueeze(1),
+        )  # (k, B, D)
+        return self.action_head(decoder_out.transpose(0, 1))
+
+    def forward(
+        self, state: Tensor, cloud: Tensor, actions: Tensor | None = None, is_pad: Tensor | None = None
+    ) -> tuple[Tensor, tuple[Tensor, Tensor] | tuple[None, None]]:
+        """Predict a chunk; with `actions` (training) z is sampled from q_phi, else z = 0 (inference).
+
+        Returns:
+            actions_hat: (B, chunk_size, 10) in A_t.
+            (mu, log_sigma_x2): (B, latent_dim) each, or (None, None) without `actions`.
+        """
+        if actions is None:
+            latent = state.new_zeros(state.shape[0], self.config.latent_dim)
+            return self.decode(state, cloud, latent), (None, None)
+        mu, log_sigma_x2 = self.encode_latent(state, actions, is_pad)
+        latent = mu + log_sigma_x2.div(2).exp() * torch.randn_like(mu)  # reparameterisation trick
+        return self.decode(state, cloud, latent), (mu, log_sigma_x2)
+
+
+def contact_point_from_labels(points: Tensor, labels: Tensor) -> Tensor:
+    """Ground-truth contact point p*: the mean of the labelled points (section 3.1).
+
+    Args:
+        points: (B, N, 3) cloud [m].
+        labels: (B, N) contact labels (1 = contact); the dataset never has an all-zero row.
+
+    Returns:
+        (B, 3) contact points [m].
+    """
+    weights = labels.to(points.dtype)
+    return (weights.unsqueeze(-1) * points).sum(dim=1) / weights.sum(dim=1, keepdim=True).clamp_min(1e-6)
+
+
+def contact_point_from_scores(points: Tensor, contact_scores: Tensor, mode: str, topk: int) -> Tensor:
+    """Predicted contact point p* from per-point contact scores (algorithm 3.2, line 6).
+
+    Args:
+        points: (B, N, 3) cloud [m].
+        contact_scores: (B, N) contact log-probabilities.
+        mode: "argmax" (the most confident point, the paper's rule) or "topk_mean" (contact-probability
+            weighted mean of the `topk` most confident points).
+        topk: Points averaged in "topk_mean".
+
+    Returns:
+        (B, 3) contact points [m].
+    """
+    batch_index = torch.arange(points.shape[0], device=points.device)
+    if mode == "argmax":
+        return points[batch_index, contact_scores.argmax(dim=1)]
+    if mode != "topk_mean":
+        raise ValueError(f"Unknown contact point mode {mode!r}; use 'argmax' or 'topk_mean'.")
+    scores, index = contact_scores.topk(topk, dim=1)  # (B, k)
+    weights = scores.exp()
+    selected = points[batch_index[:, None], index]  # (B, k, 3)
+    return (weights.unsqueeze(-1) * selected).sum(dim=1) / weights.sum(dim=1, keepdim=True).clamp_min(1e-12)
+
+
+def _contact_labels(batch: dict[str, Tensor]) -> Tensor:
+    if OBS_CONTACT_LABEL not in batch:
+        raise ValueError(
+            f"'{OBS_CONTACT_LABEL}' is missing from the batch: training needs the per-point contact labels, and "
+            "so does inference with contact_source='oracle' (record the env with obs_contact_label=True)."
+        )
+    labels, points = batch[OBS_CONTACT_LABEL], batch[OBS_POINT_CLOUD]
+    if labels.ndim == 1:  # an unbatched observation: LeRobot's batch step only batches state and images
+        labels = labels.unsqueeze(0)
+    if labels.shape != points.shape[:2]:
+        raise ValueError(
+            f"'{OBS_CONTACT_LABEL}' must have one label per point of '{OBS_POINT_CLOUD}', i.e. shape "
+            f"{tuple(points.shape[:2])}, got {tuple(labels.shape)} (resampling the cloud would misalign them)."
+        )
+    return labels

@@ -1,0 +1,353 @@
+"""Unit tests of the `objectcentric_act` policy on synthetic doors (no simulator): shapes, gradients, masks,
+the chunk queue and its frames, equivariance, the base-frame ablation, save/load, validation errors."""
+
+import math
+
+import pytest
+import torch
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.processor import PolicyProcessorPipeline
+from lerobot.processor.converters import policy_action_to_transition, transition_to_policy_action
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+import lerobot_objectcentric  # noqa: F401  (registers the policy and the processor steps)
+from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_DOOR_ROTATION, OBS_POINT_CLOUD
+from lerobot_objectcentric.geometry import matrix_to_rot6d, rot6d_to_matrix
+from lerobot_objectcentric.policies.objectcentric_act import (
+    ObjectCentricACTConfig,
+    ObjectCentricACTPolicy,
+    make_objectcentric_act_pre_post_processors,
+)
+from lerobot_objectcentric.policies.objectcentric_act.modeling_objectcentric_act import (
+    contact_point_from_labels,
+    contact_point_from_scores,
+)
+
+NUM_POINTS = 256
+CHUNK = 8
+HANDLE_GRASP = torch.tensor([0.08, 0.15, 0.0])  # grasp point in the door frame [m]
+
+
+def rot_z(angle: float) -> torch.Tensor:
+    c, s = math.cos(angle), math.sin(angle)
+    return torch.tensor([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def make_config(**overrides) -> ObjectCentricACTConfig:
+    """A tiny configuration (the CPU tests run in seconds)."""
+    kwargs = {
+        "device": "cpu",
+        "chunk_size": CHUNK,
+        "n_action_steps": CHUNK,
+        "num_points": NUM_POINTS,
+        "dim_model": 32,
+        "n_heads": 4,
+        "dim_feedforward": 64,
+        "n_encoder_layers": 1,
+        "n_vae_encoder_layers": 1,
+        "latent_dim": 8,
+        "pointnet_widths": (16, 32, 64, 128),
+        "pointnet_head_widths": (64, 32, 16),
+        "dp3_hidden": (16, 32, 64),
+        "dp3_out_channels": 16,
+        "input_features": {
+            OBS_STATE: PolicyFeature(FeatureType.STATE, (10,)),
+            OBS_POINT_CLOUD: PolicyFeature(FeatureType.STATE, (NUM_POINTS, 3)),
+            OBS_CONTACT_LABEL: PolicyFeature(FeatureType.STATE, (NUM_POINTS,)),
+        },
+        "output_features": {ACTION: PolicyFeature(FeatureType.ACTION, (10,))},
+    }
+    kwargs.update(overrides)
+    return ObjectCentricACTConfig(**kwargs)
+
+
+def make_policy(seed: int = 0, **overrides):
+    torch.manual_seed(seed)
+    config = make_config(**overrides)
+    policy = ObjectCentricACTPolicy(config)
+    preprocessor, postprocessor = make_objectcentric_act_pre_post_processors(config)
+    return policy, preprocessor, postprocessor
+
+
+def door_scene(generator: torch.Generator, yaw: float, position: torch.Tensor) -> dict[str, torch.Tensor]:
+    """A door (panel + handle bar) facing the robot, with a gripper pose near the handle and a chunk moving
+    towards the grasp point; base-frame cloud (N, 3), labels (N,), state (10,), actions (k, 10)."""
+    num_handle = 48
+    num_panel = NUM_POINTS - num_handle
+    panel = (torch.rand(num_panel, 3, generator=generator) - 0.5) * torch.tensor([0.02, 0.455, 0.8])
+    bar = torch.rand(num_handle, 1, generator=generator)
+    handle = torch.cat([torch.full_like(bar, 0.08), 0.09 + 0.12 * bar, torch.zeros_like(bar)], dim=1)
+    handle = handle + 0.01 * torch.randn(num_handle, 3, generator=generator)
+    points_door = torch.cat([panel, handle])
+    labels = ((points_door - HANDLE_GRASP).norm(dim=-1) <= 0.03).float()
+
+    door_to_base = rot_z(math.pi + yaw)  # door X (out of the handle face) points back towards the robot
+    points = points_door @ door_to_base.T + position
+    grasp = door_to_base @ HANDLE_GRASP + position
+    gripper = door_to_base @ rot_z(0.3)
+    start = grasp + door_to_base @ torch.tensor([0.12, 0.0, 0.05])
+    alphas = torch.linspace(0.0, 1.0, CHUNK)[:, None]
+    positions = start + alphas * (grasp - start)
+    rot6d = matrix_to_rot6d(gripper).expand(CHUNK, 6)
+    widths = torch.full((CHUNK, 1), 0.085) * (1 - alphas)
+    actions = torch.cat([positions, rot6d, widths], dim=1)
+    state = torch.cat([start, matrix_to_rot6d(gripper), torch.tensor([0.085])])
+    return {OBS_POINT_CLOUD: points, OBS_CONTACT_LABEL: labels, OBS_STATE: state, ACTION: actions}
+
+
+def make_batch(batch_size: int = 4, seed: int = 0) -> dict[str, torch.Tensor]:
+    generator = torch.Generator().manual_seed(seed)
+    scenes = [
+        door_scene(
+            generator, yaw=0.3 * (i - 1.5), position=torch.tensor([0.6 + 0.05 * i, 0.1 * i - 0.1, 0.5])
+        )
+        for i in range(batch_size)
+    ]
+    batch = {key: torch.stack([scene[key] for scene in scenes]) for key in scenes[0]}
+    batch["action_is_pad"] = torch.zeros(batch_size, CHUNK, dtype=torch.bool)
+    return batch
+
+
+def observation(scene: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """An unbatched env observation (what `lerobot-eval` gets, before the pre-processor)."""
+    return {key: value for key, value in scene.items() if key.startswith("observation.")}
+
+
+def test_forward_backward_shapes_and_every_parameter_gets_a_gradient():
+    policy, preprocessor, _ = make_policy()
+    policy.train()
+    loss, loss_dict = policy.forward(preprocessor(make_batch()))
+    assert loss.ndim == 0 and torch.isfinite(loss)
+    for key in (
+        "position_mse",
+        "rotation_mse",
+        "width_mse",
+        "kld_loss",
+        "segmentation_nll",
+        "contact_error_m",
+    ):
+        assert isinstance(loss_dict[key], float)
+    loss.backward()
+    # Data-parallel training fails on parameters unused in a forward pass.
+    missing = [name for name, p in policy.named_parameters() if p.grad is None]
+    assert missing == []
+    assert all(torch.isfinite(p.grad).all() for p in policy.parameters())
+
+    chunk = policy.predict_action_chunk(
+        preprocessor(observation(door_scene(torch.Generator(), 0.0, torch.zeros(3))))
+    )
+    assert chunk.shape == (1, CHUNK, 10)
+
+
+def test_cvae_loss_sends_no_gradient_into_the_pointnet():
+    policy, preprocessor, _ = make_policy(segmentation_loss_weight=0.0)
+    policy.train()
+    policy.forward(preprocessor(make_batch()))[0].backward()
+    segmentation = [p.grad for n, p in policy.named_parameters() if n.startswith("model.segmentation.")]
+    assert all(g is None or torch.count_nonzero(g) == 0 for g in segmentation)
+
+
+def test_forward_does_not_mutate_the_batch():
+    policy, preprocessor, _ = make_policy()
+    batch = preprocessor(make_batch())
+    before = {k: v.clone() for k, v in batch.items() if isinstance(v, torch.Tensor)}
+    policy.forward(batch)
+    policy.predict_action_chunk(batch)
+    assert all(torch.equal(batch[k], v) for k, v in before.items())
+
+
+def test_padded_steps_do_not_change_the_loss():
+    policy, preprocessor, _ = make_policy()
+    batch = preprocessor(make_batch())
+    batch["action_is_pad"][:, CHUNK // 2 :] = True
+    torch.manual_seed(1)
+    loss, _ = policy.forward(batch)
+    changed = dict(batch)
+    changed[ACTION] = batch[ACTION].clone()
+    changed[ACTION][:, CHUNK // 2 :, :3] += 5.0
+    changed[ACTION][:, CHUNK // 2 :, 9] = 1.0
+    torch.manual_seed(1)
+    loss_changed, _ = policy.forward(changed)
+    assert torch.equal(loss, loss_changed)
+
+    changed[ACTION][:, 0, :3] += 5.0  # a valid step does count
+    torch.manual_seed(1)
+    assert policy.forward(changed)[0] > loss
+
+
+@pytest.mark.parametrize("n_action_steps", [1, 3, CHUNK])
+def test_queue_predicts_once_every_n_action_steps(n_action_steps):
+    policy, preprocessor, _ = make_policy(n_action_steps=n_action_steps)
+    calls = []
+    predict = policy.predict_action_chunk
+    policy.predict_action_chunk = lambda batch: calls.append(1) or predict(batch)
+    obs = preprocessor(
+        observation(door_scene(torch.Generator().manual_seed(0), 0.0, torch.tensor([0.6, 0, 0.5])))
+    )
+    num_steps = 2 * CHUNK + 1
+    for _ in range(num_steps):
+        assert policy.select_action(obs).shape == (1, 10)
+    assert len(calls) == math.ceil(num_steps / n_action_steps)
+    policy.reset()
+    policy.select_action(obs)
+    assert len(calls) == math.ceil(num_steps / n_action_steps) + 1
+
+
+def test_queued_actions_keep_the_frame_of_their_chunk():
+    """The door turns while it opens: actions already queued must not follow later frames."""
+    policy, preprocessor, _ = make_policy()
+    generator = torch.Generator().manual_seed(0)
+    first = preprocessor(observation(door_scene(generator, 0.0, torch.tensor([0.6, 0.0, 0.5]))))
+    expected = policy.predict_action_chunk(first)[0]
+    actions = [policy.select_action(first)[0]]
+    for step in range(1, CHUNK):
+        turned = preprocessor(observation(door_scene(generator, 0.1 * step, torch.tensor([0.6, 0.0, 0.5]))))
+        assert not torch.allclose(turned[OBS_DOOR_ROTATION], first[OBS_DOOR_ROTATION])
+        actions.append(policy.select_action(turned)[0])
+    torch.testing.assert_close(torch.stack(actions), expected)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [{}, {"contact_point_mode": "topk_mean"}, {"contact_source": "oracle"}],
+    ids=["argmax", "topk_mean", "oracle"],
+)
+def test_predicted_chunk_moves_with_the_scene(overrides):
+    """Equivariance (random weights): a rigid motion of the scene about the vertical moves the base-frame chunk
+    by exactly that motion, through the real pre-processor (door pose from the cloud) and policy."""
+    policy, preprocessor, postprocessor = make_policy(seed=3, **overrides)
+    scene = observation(door_scene(torch.Generator().manual_seed(2), 0.2, torch.tensor([0.7, -0.1, 0.45])))
+    motion, translation = rot_z(0.9), torch.tensor([-0.25, 0.4, 0.03])
+    moved = dict(scene)
+    moved[OBS_POINT_CLOUD] = scene[OBS_POINT_CLOUD] @ motion.T + translation
+    state_rotation = motion @ rot6d_to_matrix(scene[OBS_STATE][3:9])
+    moved[OBS_STATE] = torch.cat(
+        [motion @ scene[OBS_STATE][:3] + translation, matrix_to_rot6d(state_rotation), scene[OBS_STATE][9:]]
+    )
+    chunk = postprocessor(policy.predict_action_chunk(preprocessor(scene)))[0]
+    moved_chunk = postprocessor(policy.predict_action_chunk(preprocessor(moved)))[0]
+
+    torch.testing.assert_close(moved_chunk[:, :3], chunk[:, :3] @ motion.T + translation, atol=1e-4, rtol=0)
+    torch.testing.assert_close(
+        rot6d_to_matrix(moved_chunk[:, 3:9]), motion @ rot6d_to_matrix(chunk[:, 3:9]), atol=1e-4, rtol=0
+    )
+    torch.testing.assert_close(moved_chunk[:, 9], chunk[:, 9], atol=1e-5, rtol=0)
+
+
+def test_base_frame_ablation_ignores_the_door_frame():
+    policy, preprocessor, _ = make_policy(use_object_frame=False)
+    batch = preprocessor(make_batch())
+    torch.testing.assert_close(batch[OBS_DOOR_ROTATION], torch.eye(3).expand(4, 3, 3))
+    loss, _ = policy.forward(batch)
+    loss.backward()
+    assert all(p.grad is not None for p in policy.parameters())
+    obs = preprocessor(observation(door_scene(torch.Generator(), 0.0, torch.tensor([0.6, 0.0, 0.5]))))
+    chunk = policy.predict_action_chunk(obs)
+    obs[OBS_DOOR_ROTATION] = rot_z(1.0)[None]
+    torch.testing.assert_close(policy.predict_action_chunk(obs), chunk)
+
+
+def test_temporal_ensembling_predicts_every_step():
+    policy, preprocessor, _ = make_policy(n_action_steps=1, temporal_ensemble_coeff=0.01)
+    obs = preprocessor(observation(door_scene(torch.Generator(), 0.0, torch.tensor([0.6, 0.0, 0.5]))))
+    first = policy.predict_action_chunk(obs)[0, 0]
+    torch.testing.assert_close(policy.select_action(obs)[0], first)
+    assert policy.select_action(obs).shape == (1, 10)
+
+
+def test_save_and_load_round_trip_gives_identical_outputs(tmp_path):
+    policy, preprocessor, postprocessor = make_policy(contact_point_mode="topk_mean")
+    policy.train()
+    policy.forward(preprocessor(make_batch()))  # moves the batch-norm running statistics off their init
+    policy.eval()
+    policy.save_pretrained(tmp_path)
+    preprocessor.save_pretrained(tmp_path)
+    postprocessor.save_pretrained(tmp_path)
+
+    loaded = ObjectCentricACTPolicy.from_pretrained(tmp_path)
+    loaded_pre = PolicyProcessorPipeline.from_pretrained(tmp_path, config_filename="policy_preprocessor.json")
+    loaded_post = PolicyProcessorPipeline.from_pretrained(
+        tmp_path,
+        config_filename="policy_postprocessor.json",
+        to_transition=policy_action_to_transition,
+        to_output=transition_to_policy_action,
+    )
+    assert loaded.config.contact_point_mode == "topk_mean"
+    assert loaded.config.pointnet_widths == policy.config.pointnet_widths
+    obs = observation(door_scene(torch.Generator().manual_seed(5), 0.1, torch.tensor([0.6, 0.1, 0.5])))
+    expected = postprocessor(policy.predict_action_chunk(preprocessor(dict(obs))))
+    torch.testing.assert_close(loaded_post(loaded.predict_action_chunk(loaded_pre(dict(obs)))), expected)
+
+
+def test_contact_points_from_labels_and_scores():
+    points = torch.tensor([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [5.0, 5.0, 5.0]]])
+    labels = torch.tensor([[0.0, 1.0, 1.0, 0.0]])
+    torch.testing.assert_close(contact_point_from_labels(points, labels), torch.tensor([[0.5, 1.0, 0.0]]))
+    scores = torch.log(torch.tensor([[0.1, 0.6, 0.3, 0.0001]]))
+    torch.testing.assert_close(contact_point_from_scores(points, scores, "argmax", 1), points[:, 1])
+    topk = contact_point_from_scores(points, scores, "topk_mean", 2)
+    torch.testing.assert_close(topk, torch.tensor([[(0.6 * 1.0) / 0.9, (0.3 * 2.0) / 0.9, 0.0]]))
+
+
+def test_config_defaults_are_the_papers():
+    config = ObjectCentricACTConfig(device="cpu")
+    assert (config.chunk_size, config.n_action_steps, config.dim_model, config.n_heads) == (100, 100, 512, 8)
+    assert (config.n_encoder_layers, config.n_decoder_layers, config.latent_dim) == (4, 1, 32)
+    assert config.pointnet_widths == (64, 128, 512, 2048) and config.dp3_out_channels == 64
+    assert (config.kl_weight, config.feature_transform_reg_weight, config.optimizer_lr) == (10.0, 0.001, 1e-5)
+    assert config.action_delta_indices == list(range(100))
+    assert config.observation_delta_indices is None and config.reward_delta_indices is None
+    assert config.type == "objectcentric_act"
+
+
+def test_missing_point_cloud_is_a_clear_error():
+    features = make_config().input_features
+    del features[OBS_POINT_CLOUD]
+    with pytest.raises(ValueError, match=r"observation\.point_cloud"):
+        ObjectCentricACTPolicy(make_config(input_features=features))
+
+
+def test_missing_state_is_a_clear_error():
+    features = make_config().input_features
+    del features[OBS_STATE]
+    with pytest.raises(ValueError, match=r"observation\.state"):
+        ObjectCentricACTPolicy(make_config(input_features=features))
+
+
+def test_wrong_action_dimension_is_a_clear_error():
+    config = make_config(output_features={ACTION: PolicyFeature(FeatureType.ACTION, (7,))})
+    with pytest.raises(ValueError, match=r"'action' must have shape \(10,\).*got \(7,\)"):
+        ObjectCentricACTPolicy(config)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"contact_source": "gt"}, "contact_source"),
+        ({"contact_point_mode": "mean"}, "contact_point_mode"),
+        ({"n_action_steps": CHUNK + 1}, "n_action_steps"),
+        ({"crop_box": [[0.0, 0.0, 0.0]]}, "crop_box"),
+    ],
+)
+def test_bad_config_values_are_rejected(overrides, match):
+    with pytest.raises(ValueError, match=match):
+        make_config(**overrides)
+
+
+def test_nan_points_are_rejected_by_the_preprocessor():
+    _, preprocessor, _ = make_policy()
+    obs = observation(door_scene(torch.Generator(), 0.0, torch.tensor([0.6, 0.0, 0.5])))
+    obs[OBS_POINT_CLOUD][3, 1] = float("nan")
+    with pytest.raises(ValueError, match="NaN"):
+        preprocessor(obs)
+
+
+def test_missing_frame_and_labels_are_clear_errors():
+    policy, preprocessor, _ = make_policy(contact_source="oracle")
+    obs = preprocessor(observation(door_scene(torch.Generator(), 0.0, torch.tensor([0.6, 0.0, 0.5]))))
+    without_labels = {k: v for k, v in obs.items() if k != OBS_CONTACT_LABEL}
+    with pytest.raises(ValueError, match=r"observation\.contact_label"):
+        policy.predict_action_chunk(without_labels)
+    without_rotation = {k: v for k, v in obs.items() if k != OBS_DOOR_ROTATION}
+    with pytest.raises(ValueError, match=r"observation\.door_rotation"):
+        policy.predict_action_chunk(without_rotation)

@@ -1,0 +1,137 @@
+"""`lerobot-door-benchmark`: the paper's Table 4-1 (spatial generalisation) and inference speed, in one command.
+
+Records (or reuses) the variation-1 demonstrations with `lerobot-door-record`, trains every method with
+`lerobot-train` on `configs/<policy>_<preset>.json` for each seed, evaluates each final checkpoint on door
+variations 1-4 with `lerobot-eval`, times every policy side by side (`speed.py`) and writes the results
+folder (`report.py`). Every step is a subprocess of LeRobot's or this plugin's console scripts, so the
+numbers are those a user gets from the same commands. Finished work is reused; see `benchmark_jobs`.
+
+`lerobot-door-demo` is the same orchestration with the `demo` selection: the `cpu` preset, only
+`objectcentric_act`, one seed.
+
+Layout of `output_dir`: `dataset/` (LeRobotDataset), `train/<method>/seed<S>/` (lerobot-train output),
+`eval/<method>/seed<S>/variation<V>/eval_info.json`, `logs/`, `commands.jsonl`, `speed.json`,
+`results.json`, `table.md`, `success.png`.
+"""
+
+import json
+import logging
+import os
+import sys
+
+import draccus
+
+from lerobot_objectcentric import report
+from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig, Method, training_budget
+from lerobot_objectcentric.benchmark_jobs import Job, eval_job, record_job, run_jobs, speed_job, train_job
+
+REPO_ID = "local/door_v1"
+EVAL_SEED = 100_000  # first evaluation episode seed: far from the demonstration seeds (0, 1, ...)
+
+
+def _train_args(cfg: BenchmarkConfig, method: Method, seed: int) -> list[str]:
+    return [
+        f"--config_path={cfg.config_file(method)}",
+        f"--dataset.repo_id={REPO_ID}",
+        f"--dataset.root={cfg.dataset}",
+        f"--seed={seed}",
+        f"--policy.device={cfg.device_name()}",
+        *method.train_args,
+        *cfg.settings.train_overrides,
+    ]
+
+
+def _eval_args(cfg: BenchmarkConfig, method: Method, variation: int) -> list[str]:
+    settings = cfg.settings
+    length = (
+        []
+        if settings.eval_episode_length is None
+        else [f"--env.episode_length={settings.eval_episode_length}"]
+    )
+    return [
+        "--env.type=door",
+        f"--env.variation={variation}",
+        f"--env.obs_type={method.obs_type}",
+        *length,
+        f"--eval.n_episodes={settings.eval_episodes}",
+        f"--eval.batch_size={settings.eval_batch_size}",
+        f"--seed={EVAL_SEED}",
+        f"--policy.device={cfg.device_name()}",
+        *method.eval_args,
+    ]
+
+
+def plan(cfg: BenchmarkConfig) -> list[Job]:
+    """Every job of the run, in order: record; per trained method and seed, the training and then the
+    evaluations of its checkpoint (so results come in while the run goes on); the speed measurement."""
+    settings = cfg.settings
+    methods = [METHODS[name] for name in cfg.policies]
+    record_args = ["--seed=0", "--variation=1", f"--num_workers={settings.record_workers}"]
+    if settings.episode_length is not None:
+        record_args.append(f"--episode_length={settings.episode_length}")
+    jobs = [record_job(cfg.dataset, REPO_ID, settings.num_demos, record_args)]
+    trained = [m for m in METHODS.values() if any((x.trained_as or x.name) == m.name for x in methods)]
+    for method in trained:
+        steps = training_budget(cfg, method)["steps"]
+        for seed in cfg.seed_list():
+            train_dir = cfg.train_dir(method, seed)
+            name = f"train {method.name} seed {seed}"
+            jobs.append(
+                train_job(name, f"train/{method.name}", train_dir, steps, _train_args(cfg, method, seed))
+            )
+            for evaluated in [m for m in methods if (m.trained_as or m.name) == method.name]:
+                for variation in cfg.variations:
+                    name = f"eval {evaluated.name} seed {seed} variation {variation}"
+                    eval_dir = cfg.eval_dir(evaluated, seed, variation)
+                    args = _eval_args(cfg, evaluated, variation)
+                    jobs.append(eval_job(name, f"eval/{evaluated.name}", eval_dir, train_dir, args))
+    if cfg.measure_speed:
+        jobs.append(speed_job(cfg.out / "speed_spec.json", speed_spec(cfg, methods), cfg.out / "speed.json"))
+    return jobs
+
+
+def speed_spec(cfg: BenchmarkConfig, methods: list[Method]) -> dict:
+    """What `speed.py` times: each method's first-seed checkpoint in its evaluation env (variation 1)."""
+    seed = cfg.seed_list()[0]
+    policies = {}
+    for method in methods:
+        env = {"variation": 1, "obs_type": method.obs_type}
+        policy = {}
+        for flag in method.eval_args:
+            name, _, value = flag.removeprefix("--").partition("=")
+            group, _, key = name.partition(".")
+            (env if group == "env" else policy)[key] = (
+                json.loads(value) if value in ("true", "false") else value
+            )
+        policies[method.name] = {"train_dir": str(cfg.train_dir(method, seed)), "env": env, "policy": policy}
+    return {"device": cfg.device_name(), "policies": policies}
+
+
+def run(cfg: BenchmarkConfig) -> dict:
+    """Run (or resume) the benchmark and write the results folder; return the results."""
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    if cfg.settings.threads is not None:
+        env.setdefault("OMP_NUM_THREADS", str(cfg.settings.threads))
+    jobs = plan(cfg)
+    this_run = run_jobs(jobs, cfg.out, env)
+    results = report.write_results(cfg, this_run)
+    print(report.success_table(results))
+    print(f"Results in {cfg.out.resolve()}")
+    return results
+
+
+def main() -> None:
+    logging.basicConfig(level=logging.INFO)
+    run(draccus.parse(BenchmarkConfig))
+
+
+def demo_main() -> None:
+    """`lerobot-door-demo`: the whole loop on the embedded defaults (objectcentric_act, cpu preset, 1 seed)."""
+    logging.basicConfig(level=logging.INFO)
+    defaults = ["--preset=cpu", "--policies=[objectcentric_act]", "--seeds=[0]", "--output_dir=outputs/demo"]
+    run(draccus.parse(BenchmarkConfig, args=defaults + sys.argv[1:]))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,182 @@
+"""Presets, methods and arguments of `lerobot-door-benchmark` (see `benchmark` for what it runs)."""
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Sizes of one benchmark scale.
+
+    Args:
+        configs: Config-file suffix: method `m` trains with `configs/<m.policy>_<configs>.json`.
+        num_demos: Demonstrations of variation 1 (paper: 40).
+        eval_episodes: Evaluation episodes per variation per seed (paper: 40).
+        seeds: Training seeds (paper: 0, 1, 2).
+        device: Torch device for training and evaluation.
+        eval_batch_size: Environments run in parallel by `lerobot-eval`.
+        record_workers: Simulation processes of `lerobot-door-record`.
+        episode_length: Control steps per recorded episode, None = the env's default (paper: T = 180).
+        eval_episode_length: Control steps per evaluation episode, None = the env's default.
+        train_overrides: Extra `lerobot-train` flags (the `tiny` preset's few steps).
+        threads: `OMP_NUM_THREADS` of every subprocess unless already set, None = the libraries' default.
+            On 2 cores, 2 torch threads next to the data-loader or env workers oversubscribe the CPU and
+            OpenMP's waiting makes a training step 5-10x slower than with 1 thread (measured: DP3 cpu
+            preset 6.4 s vs 0.56 s per batch of 16, ACT 9.2 s vs 1.6 s).
+    """
+
+    configs: str
+    num_demos: int
+    eval_episodes: int
+    seeds: tuple[int, ...]
+    device: str
+    eval_batch_size: int
+    record_workers: int
+    episode_length: int | None = None
+    eval_episode_length: int | None = None
+    train_overrides: tuple[str, ...] = ()
+    threads: int | None = None
+
+
+PRESETS = {
+    "cpu": Preset("cpu", 40, 20, (0, 1, 2), "cpu", eval_batch_size=2, record_workers=2, threads=1),
+    "paper": Preset("paper", 40, 40, (0, 1, 2), "cuda", eval_batch_size=8, record_workers=8),
+    # For tests: the cpu configs for a few steps, one short episode per variation.
+    "tiny": Preset(
+        "cpu", 2, 1, (0,), "cpu", 1, 1, episode_length=60, eval_episode_length=15,
+        train_overrides=("--steps=2", "--save_freq=2", "--log_freq=1", "--batch_size=2", "--num_workers=0"),
+        threads=1,
+    ),
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Method:
+    """One row of the table.
+
+    Args:
+        name: Identifier (`--policies`, folder names).
+        label: Row label in the table and figure.
+        policy: Config file stem in `configs/`.
+        train_args: Extra `lerobot-train` flags.
+        eval_args: Extra `lerobot-eval` flags.
+        obs_type: `--env.obs_type` at evaluation: "clouds" skips the colour render the policy does not use.
+        trained_as: Evaluate the checkpoints of this other method instead of training (inference-only
+            ablations: `objectcentric_act` always trains its frame on the labelled contact point).
+    """
+
+    name: str
+    label: str
+    policy: str
+    train_args: tuple[str, ...] = ()
+    eval_args: tuple[str, ...] = ()
+    obs_type: str = "clouds"
+    trained_as: str | None = None
+
+
+METHODS = {
+    m.name: m
+    for m in (
+        Method("act", "ACT (RGB-D; ResNet18 from scratch)", "act", obs_type="full"),
+        Method("dp3", "DP3 (scene cloud)", "dp3"),
+        Method("objectcentric_act", "Ours (object-centric)", "objectcentric_act"),
+        Method(
+            "objectcentric_act_base_frame",
+            "Ours, base frame (ablation)",
+            "objectcentric_act",
+            train_args=("--policy.use_object_frame=false",),
+        ),
+        Method(
+            "objectcentric_act_oracle_contact",
+            "Ours, oracle contact (ablation)",
+            "objectcentric_act",
+            eval_args=("--policy.contact_source=oracle", "--env.obs_contact_label=true"),
+            trained_as="objectcentric_act",
+        ),
+    )
+}
+
+
+@dataclass
+class BenchmarkConfig:
+    """Arguments of `lerobot-door-benchmark`.
+
+    Args:
+        preset: "cpu" (this 2-core machine, a few hours), "paper" (the paper's scale, for a GPU) or "tiny".
+        output_dir: Results folder; defaults to `outputs/benchmark/<preset>`. Rerunning reuses its content.
+        policies: Methods to run (default all): act, dp3, objectcentric_act, objectcentric_act_base_frame,
+            objectcentric_act_oracle_contact.
+        seeds: Training seeds; default the preset's.
+        variations: Door variations to evaluate on.
+        device: Torch device; default the preset's.
+        dataset_root: Use (or record into) this dataset instead of `<output_dir>/dataset`.
+        config_dir: Folder of the `<policy>_<preset>.json` training configs.
+        configs: Config-file suffix, default the preset's; e.g. `--preset=tiny --configs=paper` trains the
+            paper-size networks for a few steps, to time their inference on this machine.
+        measure_speed: Time every policy's inference side by side (`speed.json`).
+    """
+
+    preset: str = "cpu"
+    output_dir: str | None = None
+    policies: list[str] = field(default_factory=lambda: list(METHODS))
+    seeds: list[int] | None = None
+    variations: list[int] = field(default_factory=lambda: [1, 2, 3, 4])
+    device: str | None = None
+    dataset_root: str | None = None
+    config_dir: str = str(CONFIG_DIR)
+    configs: str | None = None
+    measure_speed: bool = True
+
+    def __post_init__(self) -> None:
+        if self.preset not in PRESETS:
+            raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {self.preset!r}")
+        unknown = sorted(set(self.policies) - set(METHODS))
+        if unknown or not self.policies:
+            raise ValueError(f"policies must be a non-empty subset of {sorted(METHODS)}, got {self.policies}")
+        if not self.variations or not set(self.variations) <= {1, 2, 3, 4}:
+            raise ValueError(f"variations must be a non-empty subset of [1, 2, 3, 4], got {self.variations}")
+        if self.seeds is not None and not self.seeds:
+            raise ValueError("seeds must not be empty")
+
+    @property
+    def settings(self) -> Preset:
+        return PRESETS[self.preset]
+
+    @property
+    def out(self) -> Path:
+        return Path(self.output_dir or f"outputs/benchmark/{self.preset}")
+
+    @property
+    def dataset(self) -> Path:
+        return Path(self.dataset_root) if self.dataset_root else self.out / "dataset"
+
+    def seed_list(self) -> list[int]:
+        return list(self.seeds) if self.seeds is not None else list(self.settings.seeds)
+
+    def device_name(self) -> str:
+        return self.device or self.settings.device
+
+    def config_file(self, method: Method) -> Path:
+        path = Path(self.config_dir) / f"{method.policy}_{self.configs or self.settings.configs}.json"
+        if not path.exists():
+            raise FileNotFoundError(f"Training config {path} of method {method.name!r} does not exist.")
+        return path
+
+    def train_dir(self, method: Method, seed: int) -> Path:
+        return self.out / "train" / (method.trained_as or method.name) / f"seed{seed}"
+
+    def eval_dir(self, method: Method, seed: int, variation: int) -> Path:
+        return self.out / "eval" / method.name / f"seed{seed}" / f"variation{variation}"
+
+
+def training_budget(cfg: BenchmarkConfig, method: Method) -> dict:
+    """Steps and batch size of a method's training: its config file, then the preset's overrides."""
+    values = json.loads(cfg.config_file(method).read_text())
+    for flag in cfg.settings.train_overrides:
+        name, _, value = flag.removeprefix("--").partition("=")
+        if name in ("steps", "batch_size"):
+            values[name] = int(value)
+    return {"steps": values["steps"], "batch_size": values["batch_size"]}

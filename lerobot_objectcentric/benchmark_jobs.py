@@ -1,0 +1,255 @@
+"""The jobs of `lerobot-door-benchmark`: record, train, evaluate, time; each a LeRobot CLI run in a subprocess.
+
+A job knows whether its result already exists (so a second run reuses it) and which command produces it
+now: a training with a partial checkpoint resumes (`--resume=true` on the checkpoint's `train_config.json`,
+LeRobot's own resume path, with `--steps` set to the budget), a training or evaluation interrupted before
+writing anything starts over. An evaluation or speed measurement older than its checkpoint (a training
+that was extended) is redone. Every command that ran is appended to `commands.jsonl` in the results folder.
+"""
+
+import json
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lerobot.utils.constants import CHECKPOINTS_DIR, LAST_CHECKPOINT_LINK, PRETRAINED_MODEL_DIR
+from tqdm import tqdm
+
+TRAIN_CONFIG = "train_config.json"
+EVAL_INFO = "eval_info.json"
+COMMAND_LOG = "commands.jsonl"
+
+
+def console_script(name: str) -> str:
+    """Path of a console script of this Python environment (`lerobot-train`, ...), found beside the interpreter."""
+    path = Path(sys.executable).parent / name
+    found = str(path) if path.exists() else shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f"Console script {name!r} not found beside {sys.executable} nor on PATH.")
+    return found
+
+
+@dataclass
+class Job:
+    """One step of the benchmark.
+
+    Args:
+        kind: "record", "train", "eval" or "speed" (progress estimates average durations per kind).
+        name: What the progress display prints, e.g. "train act seed 1".
+        done: True when the job's result exists and can be reused.
+        command: The command that produces the result from the current state on disk (fresh or resumed).
+        key: Groups jobs of similar duration for the time-left estimate, e.g. "train/act".
+    """
+
+    kind: str
+    name: str
+    done: Callable[[], bool]
+    command: Callable[[], list[str]]
+    key: str = ""
+    duration_s: float | None = field(default=None, init=False)
+
+
+def dataset_episodes(root: Path) -> int:
+    """Episodes in the LeRobotDataset at `root` (0 when there is none)."""
+    info = root / "meta" / "info.json"
+    return json.loads(info.read_text())["total_episodes"] if info.exists() else 0
+
+
+def record_job(root: Path, repo_id: str, num_demos: int, args: list[str]) -> Job:
+    """Record demonstrations until the dataset at `root` holds `num_demos` episodes (appending to it)."""
+
+    def command() -> list[str]:
+        missing = num_demos - dataset_episodes(root)
+        return [
+            console_script("lerobot-door-record"),
+            f"--repo_id={repo_id}",
+            f"--root={root}",
+            f"--num_episodes={missing}",
+            *args,
+        ]
+
+    return Job("record", f"record {num_demos} demos", lambda: dataset_episodes(root) >= num_demos, command)
+
+
+def _last_checkpoint(train_dir: Path) -> Path:
+    return train_dir / CHECKPOINTS_DIR / LAST_CHECKPOINT_LINK
+
+
+def checkpoint_step(train_dir: Path) -> int | None:
+    """Training step of the last checkpoint in a `lerobot-train` output folder, None without one."""
+    step_file = _last_checkpoint(train_dir) / "training_state" / "training_step.json"
+    return json.loads(step_file.read_text())["step"] if step_file.exists() else None
+
+
+def policy_path(train_dir: Path) -> Path:
+    """The final `pretrained_model` folder of a training, with the `last` link resolved."""
+    return (_last_checkpoint(train_dir) / PRETRAINED_MODEL_DIR).resolve()
+
+
+def train_job(name: str, key: str, train_dir: Path, steps: int, args: list[str]) -> Job:
+    """`lerobot-train` into `train_dir` for `steps` steps, resuming from its last checkpoint if it has one."""
+
+    def command() -> list[str]:
+        if checkpoint_step(train_dir) is not None:
+            config = _last_checkpoint(train_dir) / PRETRAINED_MODEL_DIR / TRAIN_CONFIG
+            return [
+                console_script("lerobot-train"),
+                f"--config_path={config}",
+                "--resume=true",
+                f"--steps={steps}",
+            ]
+        # lerobot-train refuses an existing output folder: one without a checkpoint holds nothing to keep.
+        shutil.rmtree(train_dir, ignore_errors=True)
+        train_dir.parent.mkdir(parents=True, exist_ok=True)
+        return [console_script("lerobot-train"), *args, f"--output_dir={train_dir}"]
+
+    return Job("train", name, lambda: checkpoint_step(train_dir) == steps, command, key)
+
+
+def _newer_than_checkpoints(result: Path, train_dirs: list[Path]) -> bool:
+    """`result` exists and was written after the weights of every training in `train_dirs`."""
+    if not result.exists():
+        return False
+    weights = [policy_path(d) / "model.safetensors" for d in train_dirs]
+    return all(w.exists() and result.stat().st_mtime >= w.stat().st_mtime for w in weights)
+
+
+def eval_job(name: str, key: str, eval_dir: Path, train_dir: Path, args: list[str]) -> Job:
+    """`lerobot-eval` of the final checkpoint in `train_dir`, writing `eval_dir/eval_info.json`."""
+
+    def command() -> list[str]:
+        shutil.rmtree(eval_dir, ignore_errors=True)  # videos of an interrupted run
+        return [
+            console_script("lerobot-eval"),
+            f"--policy.path={policy_path(train_dir)}",
+            *args,
+            f"--output_dir={eval_dir}",
+        ]
+
+    return Job("eval", name, lambda: _newer_than_checkpoints(eval_dir / EVAL_INFO, [train_dir]), command, key)
+
+
+def speed_job(spec_path: Path, spec: dict, output: Path) -> Job:
+    """`lerobot_objectcentric.speed` on `spec` (written to `spec_path` when it runs), into `output`."""
+
+    train_dirs = [Path(entry["train_dir"]) for entry in spec["policies"].values()]
+
+    def done() -> bool:
+        if not _newer_than_checkpoints(output, train_dirs):
+            return False
+        return set(json.loads(output.read_text())["policies"]) == set(spec["policies"])
+
+    def command() -> list[str]:
+        spec_path.write_text(json.dumps(spec, indent=2))
+        return [sys.executable, "-m", "lerobot_objectcentric.speed", str(spec_path), str(output)]
+
+    return Job("speed", "inference speed", done, command, "speed")
+
+
+def _format_s(seconds: float) -> str:
+    minutes, secs = divmod(int(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}h{minutes:02d}m" if hours else f"{minutes}m{secs:02d}s"
+
+
+def _time_left(pending: list[Job], finished: list[Job]) -> str:
+    """Estimate from the mean duration of finished jobs with the same key (else the same kind)."""
+    by_key: dict[str, list[float]] = {}
+    for job in finished:
+        by_key.setdefault(job.key, []).append(job.duration_s)
+        by_key.setdefault(job.kind, []).append(job.duration_s)
+    total, unknown = 0.0, 0
+    for job in pending:
+        durations = by_key.get(job.key) or by_key.get(job.kind)
+        if durations:
+            total += sum(durations) / len(durations)
+        else:
+            unknown += 1
+    if unknown:
+        return f"~{_format_s(total)} left + {unknown} job(s) of kinds not yet timed"
+    return f"~{_format_s(total)} left"
+
+
+def _last_progress_line(log_path: Path) -> str:
+    """The newest tqdm line of a job's log ("Training:  35%|... 420/1200 ..."), for the progress display."""
+    with open(log_path, "rb") as log:
+        log.seek(max(0, log_path.stat().st_size - 4096))
+        text = log.read().decode(errors="replace")
+    lines = [line.strip() for line in text.replace("\r", "\n").splitlines() if "%|" in line]
+    return lines[-1][:70] if lines else ""
+
+
+def _run(
+    job: Job, command: list[str], log_path: Path, env: dict[str, str], show: Callable[[str], None]
+) -> None:
+    """Run `command` with its output in `log_path`, passing its newest progress line to `show` as it goes."""
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(log_path, "w") as log:
+        log.write(" ".join(command) + "\n\n")
+        log.flush()
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env)
+        try:
+            while process.poll() is None:
+                time.sleep(2.0)
+                show(_last_progress_line(log_path))
+        finally:
+            if process.poll() is None:  # interrupted: stop the child too, its checkpoints stay on disk
+                process.terminate()
+                process.wait()
+    if process.returncode != 0:
+        tail = "".join(log_path.read_text().splitlines(keepends=True)[-30:])
+        raise RuntimeError(
+            f"{job.name} failed (exit code {process.returncode}); log {log_path}, last lines:\n{tail}"
+        )
+
+
+def run_jobs(jobs: list[Job], output_dir: Path, env: dict[str, str]) -> list[dict]:
+    """Run the jobs whose results are missing, in order, with a progress bar; return what happened to each.
+
+    Returns:
+        One record per job: name, kind, status ("ran" or "reused"), and for jobs that ran the command,
+        its duration [s] and log file.
+    """
+    records, finished, eta = [], [], "time left: known after the first job"
+    # tqdm's own estimate assumes jobs of equal length; `_time_left` averages per kind of job instead.
+    bar = "{desc}: {n_fmt}/{total_fmt} jobs [{elapsed} elapsed] {postfix}"
+    progress = tqdm(total=len(jobs), desc="benchmark", bar_format=bar, dynamic_ncols=True)
+    for index, job in enumerate(jobs):
+        if job.done():
+            tqdm.write(f"[{index + 1}/{len(jobs)}] reuse {job.name}")
+            records.append({"job": job.name, "kind": job.kind, "status": "reused"})
+            progress.update()
+            continue
+        command = job.command()
+        log_path = output_dir / "logs" / (job.name.replace(" ", "_") + ".log")
+        tqdm.write(f"[{index + 1}/{len(jobs)}] run {job.name}: {' '.join(command)}")
+        progress.set_description(job.name)
+        start = time.perf_counter()
+        _run(job, command, log_path, env, lambda line, eta=eta: progress.set_postfix_str(f"{eta} | {line}"))
+        job.duration_s = time.perf_counter() - start
+        if not job.done():
+            raise RuntimeError(
+                f"{job.name} exited normally but its result is missing or incomplete; see {log_path}"
+            )
+        finished.append(job)
+        record = {
+            "job": job.name,
+            "kind": job.kind,
+            "status": "ran",
+            "command": command,
+            "duration_s": round(job.duration_s, 1),
+            "log": str(log_path),
+        }
+        with open(output_dir / COMMAND_LOG, "a") as log:
+            log.write(json.dumps(record) + "\n")
+        records.append(record)
+        progress.update()
+        pending = [j for j in jobs[index + 1 :] if not j.done()]
+        eta = _time_left(pending, finished)
+        progress.set_postfix_str(eta)
+    progress.close()
+    return records

@@ -1,0 +1,216 @@
+"""The benchmark's results folder: `results.json`, `table.md` (the paper's Table 4-1) and `success.png`
+(the paper's Figure 4-3), built from the `eval_info.json` files that `lerobot-eval` wrote.
+
+Means and standard deviations are over training seeds (sample std, ddof=1; 0 with one seed). The average
+column is the mean over the evaluated variations, per seed, then over seeds.
+"""
+
+import datetime as dt
+import json
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig, training_budget
+from lerobot_objectcentric.benchmark_jobs import COMMAND_LOG, EVAL_INFO
+
+# The paper's Table 4-1 (average %) and section 4.2 (ours per variation).
+PAPER = {
+    "act": {"average": 30.0},
+    "dp3": {"average": 15.0},
+    "objectcentric_act": {"variation_1": 100.0, "variation_2": 100.0, "variation_3": 100.0,
+                          "variation_4": 80.0, "average": 95.0},
+}  # fmt: skip
+PAPER_FPS = 9.68
+SCRATCH_NOTE = "ACT's ResNet18 is trained from scratch (no pretrained ImageNet weights offline)."
+
+
+def machine() -> dict:
+    """Where the numbers were measured."""
+    import lerobot
+    import torch
+
+    cpu = platform.processor() or platform.machine()
+    model = Path("/proc/cpuinfo")
+    if model.exists():
+        names = [
+            line.split(":", 1)[1].strip() for line in model.read_text().splitlines() if "model name" in line
+        ]
+        cpu = names[0] if names else cpu
+    return {
+        "cpu": cpu,
+        "cpu_count": os.cpu_count(),
+        "gpu": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
+        "torch": torch.__version__,
+        "lerobot": lerobot.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def _stats(values: list[float]) -> dict:
+    return {
+        "mean": float(np.mean(values)),
+        "std": float(np.std(values, ddof=1)) if len(values) > 1 else 0.0,
+        "per_seed": values,
+    }
+
+
+def collect_evaluations(cfg: BenchmarkConfig) -> list[dict]:
+    """One row per (method, seed, variation) read from its `eval_info.json`."""
+    rows = []
+    for name in cfg.policies:
+        for seed in cfg.seed_list():
+            for variation in cfg.variations:
+                path = cfg.eval_dir(METHODS[name], seed, variation) / EVAL_INFO
+                overall = json.loads(path.read_text())["overall"]
+                rows.append(
+                    {
+                        "method": name,
+                        "seed": seed,
+                        "variation": variation,
+                        "pc_success": overall["pc_success"],
+                        "n_episodes": overall["n_episodes"],
+                        "eval_s": overall["eval_s"],
+                        "eval_info": str(path),
+                    }
+                )
+    return rows
+
+
+def summarise(rows: list[dict], methods: list[str], seeds: list[int], variations: list[int]) -> dict:
+    """Per method: success % per variation and on average, as mean, std and per-seed values over seeds."""
+    summary = {}
+    for method in methods:
+        table = {(r["seed"], r["variation"]): r["pc_success"] for r in rows if r["method"] == method}
+        entry = {f"variation_{v}": _stats([table[(s, v)] for s in seeds]) for v in variations}
+        entry["average"] = _stats([float(np.mean([table[(s, v)] for v in variations])) for s in seeds])
+        summary[method] = entry
+    return summary
+
+
+def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
+    """Write `results.json`, `table.md` and `success.png` into `cfg.out`; return the results."""
+    rows = collect_evaluations(cfg)
+    log = cfg.out / COMMAND_LOG
+    speed = cfg.out / "speed.json"
+    trained = {METHODS[n].trained_as or n for n in cfg.policies}
+    results = {
+        "created": dt.datetime.now().isoformat(timespec="seconds"),
+        "machine": machine(),
+        "preset": cfg.preset,
+        "settings": {
+            **{k: v for k, v in vars(cfg.settings).items() if k != "seeds"},
+            "configs": cfg.configs or cfg.settings.configs,
+            "seeds": cfg.seed_list(),
+            "variations": cfg.variations,
+            "device": cfg.device_name(),
+            "dataset": str(cfg.dataset),
+        },
+        "methods": {
+            n: {"label": METHODS[n].label, "trained_as": METHODS[n].trained_as} for n in cfg.policies
+        },
+        "budgets": {n: training_budget(cfg, METHODS[n]) for n in sorted(trained)},
+        "notes": [SCRATCH_NOTE] if "act" in cfg.policies else [],
+        "evaluations": rows,
+        "summary": summarise(rows, cfg.policies, cfg.seed_list(), cfg.variations),
+        "speed": json.loads(speed.read_text()) if speed.exists() else None,
+        "paper": {"table_4_1": PAPER, "inference_fps": PAPER_FPS},
+        "commands": [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else [],
+        "this_run": this_run,
+    }
+    (cfg.out / "results.json").write_text(json.dumps(results, indent=2))
+    (cfg.out / "table.md").write_text(markdown(results))
+    plot(results, cfg.out / "success.png")
+    return results
+
+
+def _cell(stats: dict) -> str:
+    return f"{stats['mean']:.1f} ± {stats['std']:.1f}"
+
+
+def success_table(results: dict) -> str:
+    """Table 4-1: rows = methods, columns = success % per variation and the average, mean ± std over seeds."""
+    variations = results["settings"]["variations"]
+    header = ["Method", *[f"variation {v}" for v in variations], "average (%)"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for name, entry in results["summary"].items():
+        cells = [_cell(entry[f"variation_{v}"]) for v in variations] + [_cell(entry["average"])]
+        lines.append(f"| {results['methods'][name]['label']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def speed_table(speed: dict) -> str:
+    header = "| Policy | ms per chunk | ms per queued step | actions per chunk | control steps/s |"
+    lines = [header, "|---|---|---|---|---|"]
+    for name, s in speed["policies"].items():
+        lines.append(
+            f"| {name} | {s['chunk_ms']:.1f} | {s['step_ms']:.1f} | {s['n_action_steps']} | "
+            f"{s['control_steps_per_s']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def markdown(results: dict) -> str:
+    """`table.md`: success table, the paper's numbers, training budgets, inference speed, settings."""
+    settings, m = results["settings"], results["machine"]
+    seeds = settings["seeds"]
+    parts = [
+        f"# Spatial generalisation (paper Table 4-1), preset `{results['preset']}`",
+        f"Success rate [%] over {settings['eval_episodes']} episodes per variation and seed; mean ± std over "
+        f"{len(seeds)} training seed(s) {seeds}. Trained on {settings['num_demos']} demonstrations of "
+        f"variation 1. Machine: {m['cpu']} ({m['cpu_count']} cores), GPU {m['gpu']}, device "
+        f"`{settings['device']}`, torch {m['torch']}, LeRobot {m['lerobot']}; {results['created']}.",
+        success_table(results),
+        *[f"Note: {note}" for note in results["notes"]],
+        "Paper (Table 4-1; average %, ours per variation from section 4.2): ACT 30.0, DP3 15.0, "
+        "ours 100 / 100 / 100 / 80, average 95.0.",
+        "## Training budgets",
+        "| Training | steps | batch size | samples |\n|---|---|---|---|\n"
+        + "\n".join(
+            f"| {n} | {b['steps']} | {b['batch_size']} | {b['steps'] * b['batch_size']} |"
+            for n, b in results["budgets"].items()
+        ),
+    ]
+    if results["speed"]:
+        parts += [
+            "## Inference speed (whole pipeline: env obs -> processors -> policy -> base-frame action)",
+            speed_table(results["speed"]),
+            f"Device `{results['speed']['device']}`; paper: {PAPER_FPS} FPS.",
+        ]
+    return "\n\n".join(parts) + "\n"
+
+
+def plot(results: dict, path: Path) -> None:
+    """Figure 4-3: grouped bars of success % per variation (and average), one bar per method, std error bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    variations = results["settings"]["variations"]
+    groups = [f"variation_{v}" for v in variations] + ["average"]
+    names = list(results["summary"])
+    width = 0.8 / len(names)
+    fig, ax = plt.subplots(figsize=(1.6 * len(groups) + 2, 3.6))
+    for i, name in enumerate(names):
+        entry = results["summary"][name]
+        x = np.arange(len(groups)) + (i - (len(names) - 1) / 2) * width
+        means = [entry[g]["mean"] for g in groups]
+        stds = [entry[g]["std"] for g in groups]
+        ax.bar(x, means, width, yerr=stds, capsize=3, label=results["methods"][name]["label"])
+    ax.set_xticks(np.arange(len(groups)), [f"variation {v}" for v in variations] + ["average"])
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("success rate [%]")
+    ax.set_title(f"Door opening, preset {results['preset']} ({len(results['settings']['seeds'])} seed(s))")
+    ax.legend(fontsize=7, loc="upper right")
+    m, settings = results["machine"], results["settings"]
+    caption = (
+        f"{settings['num_demos']} demos of variation 1, {settings['eval_episodes']} episodes per variation "
+        f"and seed; {m['cpu']} ({m['cpu_count']} cores), GPU {m['gpu']}, {results['created']}"
+    )
+    fig.text(0.01, 0.01, caption, fontsize=6, color="0.4")
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    fig.savefig(path, dpi=150)
+    plt.close(fig)

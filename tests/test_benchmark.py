@@ -1,0 +1,197 @@
+"""`lerobot-door-benchmark`: job planning and reuse logic (fast), and the `tiny` preset end to end through the
+real `lerobot-door-record`, `lerobot-train` and `lerobot-eval` console scripts (slow; covers `act` and `dp3`
+training and evaluation by the CLIs), including reuse of finished work and resuming an extended training.
+"""
+
+import dataclasses
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from lerobot_objectcentric import benchmark, benchmark_config
+from lerobot_objectcentric.benchmark import plan
+from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig, training_budget
+from lerobot_objectcentric.benchmark_jobs import (
+    COMMAND_LOG,
+    EVAL_INFO,
+    Job,
+    _time_left,
+    checkpoint_step,
+    eval_job,
+    train_job,
+)
+from lerobot_objectcentric.report import summarise
+
+
+def _fake_checkpoint(train_dir: Path, step: int) -> Path:
+    """The files of a `lerobot-train` checkpoint that the benchmark reads, with the `last` link."""
+    checkpoint = train_dir / "checkpoints" / f"{step:06d}"
+    (checkpoint / "training_state").mkdir(parents=True)
+    (checkpoint / "training_state" / "training_step.json").write_text(json.dumps({"step": step}))
+    (checkpoint / "pretrained_model").mkdir()
+    (checkpoint / "pretrained_model" / "train_config.json").write_text("{}")
+    (checkpoint / "pretrained_model" / "model.safetensors").write_text("")
+    (train_dir / "checkpoints" / "last").symlink_to(checkpoint.name)
+    return checkpoint
+
+
+def test_training_without_checkpoint_starts_over(tmp_path):
+    train_dir = tmp_path / "train"
+    (train_dir / "stale").mkdir(parents=True)  # an interrupted run that never saved
+    job = train_job("train x", "train/x", train_dir, steps=10, args=["--config_path=c.json"])
+    assert not job.done()
+    command = job.command()
+    assert command[1:] == ["--config_path=c.json", f"--output_dir={train_dir}"]
+    assert not train_dir.exists()  # lerobot-train refuses an existing output folder
+
+
+def test_training_with_partial_checkpoint_resumes_to_the_budget(tmp_path):
+    train_dir = tmp_path / "train"
+    checkpoint = _fake_checkpoint(train_dir, step=4)
+    job = train_job("train x", "train/x", train_dir, steps=10, args=["--config_path=c.json"])
+    assert checkpoint_step(train_dir) == 4 and not job.done()
+    assert job.command()[1:] == [
+        f"--config_path={checkpoint.parent / 'last' / 'pretrained_model' / 'train_config.json'}",
+        "--resume=true",
+        "--steps=10",
+    ]
+    assert train_job("train x", "train/x", train_dir, steps=4, args=[]).done()
+
+
+def test_evaluation_older_than_its_checkpoint_is_redone(tmp_path):
+    train_dir, eval_dir = tmp_path / "train", tmp_path / "eval"
+    checkpoint = _fake_checkpoint(train_dir, step=4)
+    job = eval_job("eval x", "eval/x", eval_dir, train_dir, ["--env.type=door"])
+    assert not job.done()
+    assert job.command()[1] == f"--policy.path={checkpoint.resolve() / 'pretrained_model'}"
+    eval_dir.mkdir()
+    (eval_dir / EVAL_INFO).write_text("{}")
+    assert job.done()
+    weights = checkpoint / "pretrained_model" / "model.safetensors"
+    os.utime(weights, (time.time() + 10, time.time() + 10))  # the training was extended afterwards
+    assert not job.done()
+
+
+def test_plan_trains_once_per_seed_and_reuses_the_training_of_inference_ablations(tmp_path):
+    cfg = BenchmarkConfig(preset="cpu", output_dir=str(tmp_path), seeds=[0, 1])
+    jobs = plan(cfg)
+    names = [job.name for job in jobs]
+    assert names[0] == "record 40 demos" and names[-1] == "inference speed"
+    trainings = [n for n in names if n.startswith("train ")]
+    assert len(trainings) == 4 * 2  # act, dp3, objectcentric_act and its base-frame ablation
+    assert "train objectcentric_act_oracle_contact seed 0" not in names
+    assert len([n for n in names if n.startswith("eval ")]) == len(METHODS) * 2 * 4
+    oracle = cfg.eval_dir(METHODS["objectcentric_act_oracle_contact"], 1, 3)
+    assert oracle == tmp_path / "eval" / "objectcentric_act_oracle_contact" / "seed1" / "variation3"
+    assert cfg.train_dir(METHODS["objectcentric_act_oracle_contact"], 1) == cfg.train_dir(
+        METHODS["objectcentric_act"], 1
+    )
+
+
+def test_training_budgets_match_across_policies_in_each_preset():
+    for preset in ("cpu", "paper"):
+        cfg = BenchmarkConfig(preset=preset)
+        budgets = {training_budget(cfg, METHODS[n]) == training_budget(
+            cfg, METHODS["objectcentric_act"]) for n in ("act", "dp3")}  # fmt: skip
+        assert budgets == {True}, preset
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"preset": "huge"}, "preset must be one of"),
+        ({"policies": ["act", "ppo"]}, "policies must be a non-empty subset"),
+        ({"variations": [0, 1]}, r"variations must be a non-empty subset of \[1, 2, 3, 4\]"),
+        ({"seeds": []}, "seeds must not be empty"),
+    ],
+)
+def test_config_raises_error_naming_bad_value(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        BenchmarkConfig(**kwargs)
+
+
+def test_summary_is_mean_and_sample_std_over_seeds():
+    rows = [
+        {"method": "m", "seed": s, "variation": v, "pc_success": value}
+        for (s, v), value in {(0, 1): 100.0, (1, 1): 50.0, (0, 2): 0.0, (1, 2): 50.0}.items()
+    ]
+    summary = summarise(rows, ["m"], [0, 1], [1, 2])["m"]
+    assert summary["variation_1"]["mean"] == 75.0
+    assert summary["variation_1"]["std"] == pytest.approx(35.3553, abs=1e-4)
+    assert summary["average"]["per_seed"] == [50.0, 50.0] and summary["average"]["std"] == 0.0
+
+
+def test_time_left_averages_finished_jobs_of_the_same_key():
+    done = [Job("eval", f"e{i}", lambda: True, list, "eval/a") for i in range(2)]
+    done[0].duration_s, done[1].duration_s = 60.0, 120.0
+    pending = [Job("eval", "e3", lambda: False, list, "eval/a")]
+    assert _time_left(pending, done) == "~1m30s left"
+    pending.append(Job("train", "t", lambda: False, list, "train/a"))
+    assert _time_left(pending, done) == "~1m30s left + 1 job(s) of kinds not yet timed"
+
+
+def _tiny(out: Path, **kwargs) -> BenchmarkConfig:
+    return BenchmarkConfig(preset="tiny", output_dir=str(out), **{"policies": ["act", "dp3"], **kwargs})
+
+
+def _eval_infos(out: Path) -> dict[tuple[str, int], dict]:
+    return {
+        (p.parts[-4], int(p.parts[-2].removeprefix("variation"))): json.loads(p.read_text())
+        for p in sorted(out.glob(f"eval/*/seed0/variation*/{EVAL_INFO}"))
+    }
+
+
+@pytest.mark.slow
+def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(tmp_path, monkeypatch):
+    out = tmp_path / "bench"
+    cfg = _tiny(out, variations=[1, 2])
+    results = benchmark.run(cfg)
+
+    # Every file exists and parses; the numbers are those of the eval_info.json files.
+    for name in ("results.json", "table.md", "success.png", "speed.json", COMMAND_LOG):
+        assert (out / name).stat().st_size > 0, name
+    assert json.loads((out / "results.json").read_text()) == json.loads(json.dumps(results))
+    infos = _eval_infos(out)
+    assert sorted(infos) == [("act", 1), ("act", 2), ("dp3", 1), ("dp3", 2)]
+    for (method, variation), info in infos.items():
+        entry = results["summary"][method][f"variation_{variation}"]
+        assert entry["per_seed"] == [info["overall"]["pc_success"]]
+        assert info["overall"]["n_episodes"] == 1
+    table = (out / "table.md").read_text()
+    for method in ("act", "dp3"):
+        stats = results["summary"][method]["average"]
+        assert (
+            f"| {METHODS[method].label} |" in table and f"{stats['mean']:.1f} ± {stats['std']:.1f}" in table
+        )
+    assert "from scratch" in table and set(results["speed"]["policies"]) == {"act", "dp3"}
+    assert all(
+        s["chunk_ms"] > 0 and s["control_steps_per_s"] > 0 for s in results["speed"]["policies"].values()
+    )
+    ran = [json.loads(line) for line in (out / COMMAND_LOG).read_text().splitlines()]
+    assert [r["kind"] for r in ran] == ["record", "train", "eval", "eval", "train", "eval", "eval", "speed"]
+    assert ran[1]["command"][0].endswith("lerobot-train") and ran[3]["command"][0].endswith("lerobot-eval")
+
+    # A second run launches nothing.
+    mtimes = {p: p.stat().st_mtime for p in out.glob(f"eval/**/{EVAL_INFO}")}
+    again = benchmark.run(cfg)
+    assert {r["status"] for r in again["this_run"]} == {"reused"}
+    assert len((out / COMMAND_LOG).read_text().splitlines()) == len(ran)
+    assert {p: p.stat().st_mtime for p in mtimes} == mtimes
+
+    # A longer budget resumes the training from its checkpoint and redoes only the stale evaluations.
+    tiny = benchmark_config.PRESETS["tiny"]
+    longer = tuple(f if not f.startswith("--steps=") else "--steps=3" for f in tiny.train_overrides)
+    monkeypatch.setitem(benchmark_config.PRESETS, "tiny", dataclasses.replace(tiny, train_overrides=longer))
+    resumed = benchmark.run(_tiny(out, policies=["dp3"], variations=[1], measure_speed=False))
+    statuses = {r["job"]: r["status"] for r in resumed["this_run"]}
+    assert statuses == {
+        "record 2 demos": "reused",
+        "train dp3 seed 0": "ran",
+        "eval dp3 seed 0 variation 1": "ran",
+    }
+    train_command = next(r["command"] for r in resumed["this_run"] if r["kind"] == "train")
+    assert "--resume=true" in train_command and "--steps=3" in train_command
+    assert checkpoint_step(cfg.train_dir(METHODS["dp3"], 0)) == 3

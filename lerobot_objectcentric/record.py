@@ -21,11 +21,11 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import ACTION, HF_LEROBOT_HOME, OBS_IMAGES, OBS_STATE
 from tqdm import tqdm
 
+from gym_door.constants import TASK
 from gym_door.expert import DoorExpert
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD, OBS_SCENE_POINT_CLOUD
 from lerobot_objectcentric.env_config import POSE_DIM, DoorSceneConfig
 
-TASK = "Open the door."
 POSE_NAMES = ["x", "y", "z", "r6d_0", "r6d_1", "r6d_2", "r6d_3", "r6d_4", "r6d_5", "gripper_width"]
 SEED_KEY = "episode_seed"
 

@@ -81,13 +81,13 @@ def train(dataset: Path, output_dir: Path, *extra: str) -> Path:
     return output_dir / "checkpoints" / "last" / "pretrained_model"
 
 
-def evaluate(policy_path: Path, output_dir: Path, *extra: str) -> dict:
+def evaluate(policy_path: Path, output_dir: Path, *extra: str, n_envs: int = 1) -> dict:
     run_cli(
         "lerobot-eval",
         f"--policy.path={policy_path}",
         *ENV_ARGS,
-        "--eval.n_episodes=1",
-        "--eval.batch_size=1",
+        f"--eval.n_episodes={n_envs}",
+        f"--eval.batch_size={n_envs}",
         f"--output_dir={output_dir}",
         *extra,
     )
@@ -100,7 +100,7 @@ def test_plugin_is_discovered_by_the_cli():
     assert "door" in run_cli("lerobot-eval", "--help").stdout
 
 
-def test_lerobot_eval_runs_a_door_episode_with_a_lerobot_act(tmp_path):
+def test_lerobot_eval_runs_door_episodes_in_async_envs_with_a_lerobot_act(tmp_path):
     from lerobot.configs.types import FeatureType, PolicyFeature
     from lerobot.policies.act import ACTConfig, ACTPolicy, make_act_pre_post_processors
 
@@ -132,10 +132,11 @@ def test_lerobot_eval_runs_a_door_episode_with_a_lerobot_act(tmp_path):
     }
     for pipeline in make_act_pre_post_processors(cfg, dataset_stats=stats):
         pipeline.save_pretrained(policy_dir)
-    info = evaluate(policy_dir, tmp_path / "eval")
-    assert info["overall"]["n_episodes"] == 1
-    assert info["overall"]["pc_success"] in (0.0, 100.0)
-    assert [Path(p).is_file() for p in info["overall"]["video_paths"]] == [True]
+    # Two episodes in an AsyncVectorEnv: lerobot-eval's default for batch_size > 1.
+    info = evaluate(policy_dir, tmp_path / "eval", n_envs=2)
+    assert info["overall"]["n_episodes"] == 2
+    assert info["overall"]["pc_success"] in (0.0, 50.0, 100.0)
+    assert all(Path(p).is_file() for p in info["overall"]["video_paths"])
 
 
 def test_train_resume_finetune_and_eval_objectcentric_act(door_dataset, tmp_path):

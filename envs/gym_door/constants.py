@@ -48,3 +48,6 @@ PANEL_HALF_THICKNESS = 0.01  # [m] as in door.xml
 # Camera
 CAMERA = "front"
 DEPTH_ENCODING_MAX = 2.0  # [m] depth mapped to uint8 255 in the `front_depth` image
+
+# Natural-language task, read by `lerobot-eval` (`task_description`) and written into recorded datasets.
+TASK = "Open the door."

@@ -61,6 +61,9 @@ class DoorEnv(gym.Env):
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
+    # `lerobot-eval` asks every sub-env for these; in an AsyncVectorEnv a missing one kills the worker.
+    task: ClassVar[str] = "OpenDoor-v0"
+    task_description: ClassVar[str] = c.TASK
 
     def __init__(
         self,

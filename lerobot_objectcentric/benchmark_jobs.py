@@ -216,7 +216,7 @@ def run_jobs(jobs: list[Job], output_dir: Path, env: dict[str, str]) -> list[dic
     """
     records, finished, eta = [], [], "time left: known after the first job"
     # tqdm's own estimate assumes jobs of equal length; `_time_left` averages per kind of job instead.
-    bar = "{desc}: {n_fmt}/{total_fmt} jobs [{elapsed} elapsed] {postfix}"
+    bar = "{desc}{n_fmt}/{total_fmt} jobs [{elapsed} elapsed]{postfix}"
     progress = tqdm(total=len(jobs), desc="benchmark", bar_format=bar, dynamic_ncols=True)
     for index, job in enumerate(jobs):
         if job.done():

@@ -17,12 +17,17 @@ Layout of `output_dir`: `dataset/` (LeRobotDataset), `train/<method>/seed<S>/` (
 import json
 import logging
 import os
-import sys
 
 import draccus
 
 from lerobot_objectcentric import report
-from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig, Method, training_budget
+from lerobot_objectcentric.benchmark_config import (
+    METHODS,
+    BenchmarkConfig,
+    DemoConfig,
+    Method,
+    training_budget,
+)
 from lerobot_objectcentric.benchmark_jobs import Job, eval_job, record_job, run_jobs, speed_job, train_job
 
 REPO_ID = "local/door_v1"
@@ -129,8 +134,7 @@ def main() -> None:
 def demo_main() -> None:
     """`lerobot-door-demo`: the whole loop on the embedded defaults (objectcentric_act, cpu preset, 1 seed)."""
     logging.basicConfig(level=logging.INFO)
-    defaults = ["--preset=cpu", "--policies=[objectcentric_act]", "--seeds=[0]", "--output_dir=outputs/demo"]
-    run(draccus.parse(BenchmarkConfig, args=defaults + sys.argv[1:]))
+    run(draccus.parse(DemoConfig))
 
 
 if __name__ == "__main__":

@@ -172,6 +172,16 @@ class BenchmarkConfig:
         return self.out / "eval" / method.name / f"seed{seed}" / f"variation{variation}"
 
 
+@dataclass
+class DemoConfig(BenchmarkConfig):
+    """Arguments of `lerobot-door-demo`: `BenchmarkConfig` with the README's main job as defaults
+    (objectcentric_act only, cpu preset, one seed, results in `outputs/demo`)."""
+
+    policies: list[str] = field(default_factory=lambda: ["objectcentric_act"])
+    seeds: list[int] | None = field(default_factory=lambda: [0])
+    output_dir: str | None = "outputs/demo"
+
+
 def training_budget(cfg: BenchmarkConfig, method: Method) -> dict:
     """Steps and batch size of a method's training: its config file, then the preset's overrides."""
     values = json.loads(cfg.config_file(method).read_text())

@@ -9,11 +9,12 @@ import os
 import time
 from pathlib import Path
 
+import draccus
 import pytest
 
 from lerobot_objectcentric import benchmark, benchmark_config
 from lerobot_objectcentric.benchmark import plan
-from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig, training_budget
+from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig, DemoConfig, training_budget
 from lerobot_objectcentric.benchmark_jobs import (
     COMMAND_LOG,
     EVAL_INFO,
@@ -195,3 +196,17 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(tmp_path
     train_command = next(r["command"] for r in resumed["this_run"] if r["kind"] == "train")
     assert "--resume=true" in train_command and "--steps=3" in train_command
     assert checkpoint_step(cfg.train_dir(METHODS["dp3"], 0)) == 3
+
+
+def test_demo_defaults_are_the_readme_main_job_and_stay_overridable(capsys):
+    cfg = draccus.parse(DemoConfig, args=[])
+    assert (cfg.preset, cfg.policies, cfg.seed_list(), cfg.out) == (
+        "cpu",
+        ["objectcentric_act"],
+        [0],
+        Path("outputs/demo"),
+    )
+    assert draccus.parse(DemoConfig, args=["--seeds=[1, 2]"]).seed_list() == [1, 2]
+    with pytest.raises(SystemExit) as exit_info:  # --help used to fail on the defaults passed as flags
+        draccus.parse(DemoConfig, args=["--help"])
+    assert exit_info.value.code == 0 and "--seeds" in capsys.readouterr().out

@@ -300,6 +300,27 @@ def test_config_defaults_are_the_papers():
     assert config.type == "objectcentric_act"
 
 
+def test_scheduler_preset_is_constant_by_default_and_cosine_when_asked():
+    assert make_config().get_scheduler_preset() is None
+    policy = ObjectCentricACTPolicy(
+        make_config(
+            scheduler_decay_steps=10, scheduler_warmup_steps=2, optimizer_lr=1e-3, scheduler_decay_lr=1e-5
+        )
+    )
+    optimizer = torch.optim.AdamW(policy.get_optim_params(), lr=1e-3)
+    scheduler = policy.config.get_scheduler_preset().build(optimizer, num_training_steps=10)
+    rates = []
+    for _ in range(12):
+        rates.append([group["lr"] for group in optimizer.param_groups])
+        optimizer.step()
+        scheduler.step()
+    # Warm-up to about the peak, then a decay to the floor; both groups (CVAE, PointNet) scale together.
+    assert rates[0][0] < rates[1][0] and 0.9e-3 < max(r[0] for r in rates) <= 1e-3
+    assert rates[11][0] == pytest.approx(1e-5)
+    for cvae, pointnet in rates:
+        assert pointnet / cvae == pytest.approx(policy.config.optimizer_lr_segmentation / 1e-3)
+
+
 def test_missing_point_cloud_is_a_clear_error():
     features = make_config().input_features
     del features[OBS_POINT_CLOUD]
@@ -327,6 +348,7 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"contact_point_mode": "mean"}, "contact_point_mode"),
         ({"n_action_steps": CHUNK + 1}, "n_action_steps"),
         ({"crop_box": [[0.0, 0.0, 0.0]]}, "crop_box"),
+        ({"scheduler_decay_steps": 10, "scheduler_warmup_steps": 10}, "scheduler_warmup_steps"),
     ],
 )
 def test_bad_config_values_are_rejected(overrides, match):

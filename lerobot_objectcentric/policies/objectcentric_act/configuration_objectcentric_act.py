@@ -3,7 +3,7 @@
 from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
-from lerobot.optim import AdamWConfig
+from lerobot.optim import AdamWConfig, CosineDecayWithWarmupSchedulerConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_objectcentric.constants import OBS_POINT_CLOUD
@@ -71,6 +71,12 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         optimizer_weight_decay: AdamW weight decay (ACT: 1e-4).
         optimizer_lr_segmentation: Learning rate of the PointNet (Qi et al. 2017: 1e-3; the paper trains it
             separately and does not give one).
+        scheduler_decay_steps: None = constant learning rates (ACT's preset). Else a linear warm-up over
+            `scheduler_warmup_steps` and a cosine decay to `scheduler_decay_lr / optimizer_lr` of each group's
+            rate at this step (LeRobot's `CosineDecayWithWarmupSchedulerConfig`, which shortens the schedule
+            to fit a shorter run). The `cpu` preset uses it: with a high constant rate the final checkpoint of
+            a short run lands wherever the last noisy steps left it.
+        scheduler_warmup_steps, scheduler_decay_lr: See `scheduler_decay_steps`.
     """
 
     # Input / output structure.
@@ -137,6 +143,9 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     optimizer_lr: float = 1e-5
     optimizer_weight_decay: float = 1e-4
     optimizer_lr_segmentation: float = 1e-3
+    scheduler_decay_steps: int | None = None
+    scheduler_warmup_steps: int = 0
+    scheduler_decay_lr: float = 1e-5
 
     def __post_init__(self):
         super().__post_init__()
@@ -165,6 +174,14 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             raise ValueError(
                 f"`crop_box` must be [[x_min, y_min, z_min], [x_max, y_max, z_max]], got {self.crop_box}."
             )
+        if (
+            self.scheduler_decay_steps is not None
+            and not 0 <= self.scheduler_warmup_steps < self.scheduler_decay_steps
+        ):
+            raise ValueError(
+                f"`scheduler_warmup_steps` must be in [0, scheduler_decay_steps={self.scheduler_decay_steps}), "
+                f"got {self.scheduler_warmup_steps}."
+            )
         if self.dim_model % self.n_heads != 0:
             raise ValueError(
                 f"`dim_model` ({self.dim_model}) must be divisible by `n_heads` ({self.n_heads})."
@@ -173,8 +190,15 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     def get_optimizer_preset(self) -> AdamWConfig:
         return AdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
 
-    def get_scheduler_preset(self) -> None:
-        return None
+    def get_scheduler_preset(self) -> CosineDecayWithWarmupSchedulerConfig | None:
+        if self.scheduler_decay_steps is None:
+            return None
+        return CosineDecayWithWarmupSchedulerConfig(
+            num_warmup_steps=self.scheduler_warmup_steps,
+            num_decay_steps=self.scheduler_decay_steps,
+            peak_lr=self.optimizer_lr,
+            decay_lr=self.scheduler_decay_lr,
+        )
 
     def validate_features(self) -> None:
         """Check the features this policy needs, with errors naming the key and what was received."""

@@ -20,7 +20,9 @@ import json
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -48,30 +50,19 @@ def collect_observations(env_cfg: DoorEnv, count: int) -> list[dict]:
         close_envs(envs)
 
 
-def time_policy(
-    checkpoint: Path,
-    env_cfg: DoorEnv,
-    overrides: dict,
-    device: str,
-    observations: list[dict],
-    warmup: int = 3,
-    repeats: int = 10,
-    queued_steps: int = 3,
-) -> dict:
-    """Time one checkpoint's whole inference pipeline on `observations` (see the module docstring).
+def load_policy(
+    checkpoint: Path, env_cfg: DoorEnv, overrides: dict, device: str
+) -> tuple[Any, Callable[[dict], dict], Callable[[dict], np.ndarray]]:
+    """Load a checkpoint as `lerobot-eval` does, with the chain from a raw env observation to its batch.
 
     Args:
         checkpoint: A `pretrained_model` folder written by `lerobot-train`.
         env_cfg: The env the observations come from (its processors are part of the pipeline).
         overrides: Policy config fields to change, as `lerobot-eval --policy.<key>=<value>` would.
         device: Torch device of the policy and its processors.
-        observations: Batched raw env observations (`collect_observations`), used in turn.
-        warmup: Chunks predicted before timing starts.
-        repeats: Timed chunks.
-        queued_steps: Timed calls served from the queue after each chunk (at most n_action_steps - 1).
 
     Returns:
-        chunk_ms, step_ms [ms] (medians), n_action_steps, control_steps_per_s, repeats, checkpoint.
+        (policy in eval mode, `to_batch(raw observation) -> preprocessed batch`, `act(raw) -> numpy action`).
     """
     policy_cfg = PreTrainedConfig.from_pretrained(
         checkpoint,
@@ -88,14 +79,43 @@ def time_policy(
     )
     env_preprocessor, env_postprocessor = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
 
-    def act(raw: dict) -> np.ndarray:
+    def to_batch(raw: dict) -> dict:
         observation = preprocess_observation(raw)
         observation["task"] = [TASK]
-        observation = preprocessor(env_preprocessor(observation))
+        return preprocessor(env_preprocessor(observation))
+
+    def act(raw: dict) -> np.ndarray:
         with torch.inference_mode():
-            action = policy.select_action(observation)
+            action = policy.select_action(to_batch(raw))
         action = env_postprocessor({ACTION: postprocessor(action)})[ACTION]
         return action.to("cpu").numpy()
+
+    return policy, to_batch, act
+
+
+def time_policy(
+    checkpoint: Path,
+    env_cfg: DoorEnv,
+    overrides: dict,
+    device: str,
+    observations: list[dict],
+    warmup: int = 3,
+    repeats: int = 10,
+    queued_steps: int = 3,
+) -> dict:
+    """Time one checkpoint's whole inference pipeline on `observations` (see the module docstring).
+
+    Args:
+        checkpoint, env_cfg, overrides, device: See `load_policy`.
+        observations: Batched raw env observations (`collect_observations`), used in turn.
+        warmup: Chunks predicted before timing starts.
+        repeats: Timed chunks.
+        queued_steps: Timed calls served from the queue after each chunk (at most n_action_steps - 1).
+
+    Returns:
+        chunk_ms, step_ms [ms] (medians), n_action_steps, control_steps_per_s, repeats, checkpoint.
+    """
+    policy, _, act = load_policy(checkpoint, env_cfg, overrides, device)
 
     def timed(raw: dict) -> float:
         start = time.perf_counter()

@@ -174,3 +174,18 @@ def test_train_resume_finetune_and_eval_objectcentric_act(door_dataset, tmp_path
     info = evaluate(out / "checkpoints" / "last" / "pretrained_model", tmp_path / "eval")
     assert info["overall"]["n_episodes"] == 1
     assert [Path(p).is_file() for p in info["overall"]["video_paths"]] == [True]
+
+    # Contact-point error on a held-out, expert-driven episode (the benchmark command of the README).
+    report = tmp_path / "contact_error.json"
+    subprocess.run(
+        [str(BIN / "python"), "-m", "lerobot_objectcentric.contact_error", f"--policy_path={checkpoint}",
+         "--variations=[2]", "--episodes=1", "--stride=20", f"--output={report}"],
+        env=os.environ, check=True, capture_output=True, timeout=600,
+    )  # fmt: skip
+    results = json.loads(report.read_text())["results"]["2"]
+    for mode in ("argmax", "topk_mean"):
+        assert results[mode]["n_frames"] >= 2  # the first frame, then every 20th step until the door is open
+        for frames in ("first_frame", "all_frames"):
+            assert (
+                0.0 <= results[mode][frames]["median_cm"] <= results[mode][frames]["p90_cm"] < 150.0
+            )  # bounded by the door cloud's size

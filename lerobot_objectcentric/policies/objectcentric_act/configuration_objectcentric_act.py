@@ -39,10 +39,12 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             visible to the policy).
         contact_source: Where p* comes from at inference: "predicted" (the PointNet, algorithm 3.2) or "oracle"
             (`observation.contact_label`, needs the env's `obs_contact_label=True`). Training always uses labels.
-        contact_point_mode: How the PointNet's scores give p* at inference: "argmax" (paper, algorithm 3.2 line 6:
-            the most confident point) or "topk_mean" (contact-probability-weighted mean of the `contact_topk`
-            most confident points; closer to the training target, the mean of the labelled points, and less
-            sensitive to one outlier point).
+        contact_point_mode: How the PointNet's scores give p* at inference: "topk_mean" (default:
+            contact-probability-weighted mean of the `contact_topk` most confident points) or "argmax" (the
+            paper, algorithm 3.2 line 6: the most confident point). The frame in training is the mean of the
+            labelled points (~3 cm around the grasp point); argmax lands anywhere in that region, the weighted
+            mean near its centre: measured on held-out door episodes, 4.8 vs 2.0 cm mean error for the same
+            checkpoint (`python -m lerobot_objectcentric.contact_error`, README).
         contact_topk: Points averaged by "topk_mean".
         pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed
             per-point feature, the last the global feature.
@@ -61,6 +63,11 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         n_decoder_layers, latent_dim, n_vae_encoder_layers, dropout, kl_weight, temporal_ensemble_coeff:
             As in LeRobot's `ACTConfig` (same names: `ACTEncoder`/`ACTDecoder` read them from this config).
             `kl_weight` is the paper's beta.
+        state_noise_position, state_noise_rotation: Standard deviations of Gaussian noise added in training to
+            the contact-frame state the CVAE sees (position [m], each rot6d component), targets unchanged. The
+            demonstrations start from one arm pose, so without it the chunk extrapolates from the start pose
+            relative to the door, which is out of range at another placement; the noise teaches the chunk to
+            depend on the contact frame instead. 0 = off (the paper).
         lambda_position, lambda_rotation, lambda_width: lambda_p, lambda_r, lambda_w of algorithm 3.1. The paper
             balances the three MSE terms "at one tenth of training"; without a finished run to read that off,
             the defaults are ~1 / variance of each component in the contact frame on recorded door
@@ -98,7 +105,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     # Object-centric frame and contact point.
     use_object_frame: bool = True
     contact_source: str = "predicted"
-    contact_point_mode: str = "argmax"
+    contact_point_mode: str = "topk_mean"
     contact_topk: int = 8
 
     # PointNet contact segmentation.
@@ -135,6 +142,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     # Training and loss computation.
     dropout: float = 0.1
     kl_weight: float = 10.0
+    state_noise_position: float = 0.0
+    state_noise_rotation: float = 0.0
     lambda_position: float = 400.0
     lambda_rotation: float = 600.0
     lambda_width: float = 500.0
@@ -181,6 +190,11 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             raise ValueError(
                 f"`scheduler_warmup_steps` must be in [0, scheduler_decay_steps={self.scheduler_decay_steps}), "
                 f"got {self.scheduler_warmup_steps}."
+            )
+        if self.state_noise_position < 0 or self.state_noise_rotation < 0:
+            raise ValueError(
+                "`state_noise_position` and `state_noise_rotation` must be >= 0, got "
+                f"{self.state_noise_position} and {self.state_noise_rotation}."
             )
         if self.dim_model % self.n_heads != 0:
             raise ValueError(

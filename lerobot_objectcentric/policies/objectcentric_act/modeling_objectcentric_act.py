@@ -101,18 +101,26 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         self.eval()
         points = batch[OBS_POINT_CLOUD]
         rotation = self._rotation(batch)
-        if not self.config.use_object_frame:
-            contact_point = points.new_zeros(points.shape[0], 3)
-        elif self.config.contact_source == "oracle":
-            contact_point = contact_point_from_labels(points, _contact_labels(batch))
+        if self.config.use_object_frame:
+            contact_point = self.predict_contact_point(batch)
         else:
-            log_probs, _ = self.model.segmentation(normalize_cloud(points, rotation))
-            contact_point = contact_point_from_scores(
-                points, log_probs[..., 1], self.config.contact_point_mode, self.config.contact_topk
-            )
+            contact_point = points.new_zeros(points.shape[0], 3)
         state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
         actions = self.model(state, self._encoder_cloud(points, rotation))[0]
         return pose_from_contact_frame(actions, rotation, contact_point)
+
+    @torch.no_grad()
+    def predict_contact_point(self, batch: dict[str, Tensor]) -> Tensor:
+        """Contact point p* (B, 3) in the base frame at inference: from labels with `contact_source="oracle"`,
+        else from the PointNet's scores by `contact_point_mode` (algorithm 3.2, line 6)."""
+        self.eval()
+        points = batch[OBS_POINT_CLOUD]
+        if self.config.contact_source == "oracle":
+            return contact_point_from_labels(points, _contact_labels(batch))
+        log_probs, _ = self.model.segmentation(normalize_cloud(points, self._rotation(batch)))
+        return contact_point_from_scores(
+            points, log_probs[..., 1], self.config.contact_point_mode, self.config.contact_topk
+        )
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """Training loss of algorithm 3.1: weighted pose MSE + beta KL in A_t, plus the segmentation loss.
@@ -129,7 +137,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             contact_point = contact_point_from_labels(points, labels)
         else:
             contact_point = points.new_zeros(points.shape[0], 3)
-        state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
+        state = self._add_state_noise(pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point))
         target = pose_to_contact_frame(batch[ACTION], rotation, contact_point)  # (B, k, 10)
         is_pad = batch.get("action_is_pad")
         if is_pad is None:
@@ -159,6 +167,17 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             "contact_error_m": contact_error.item(),
         }
         return loss, loss_dict
+
+    def _add_state_noise(self, state: Tensor) -> Tensor:
+        """Training-time Gaussian noise on the contact-frame state (see `state_noise_position`)."""
+        if not self.training or (
+            self.config.state_noise_position == 0 and self.config.state_noise_rotation == 0
+        ):
+            return state
+        std = state.new_tensor(
+            [self.config.state_noise_position] * 3 + [self.config.state_noise_rotation] * 6 + [0.0]
+        )
+        return state + torch.randn_like(state) * std
 
     def _reconstruction_loss(
         self, actions_hat: Tensor, target: Tensor, is_pad: Tensor

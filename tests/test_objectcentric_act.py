@@ -156,20 +156,6 @@ def test_forward_does_not_mutate_the_batch():
     assert all(torch.equal(batch[k], v) for k, v in before.items())
 
 
-def test_state_noise_changes_training_only():
-    plain, preprocessor, _ = make_policy(dropout=0.0)
-    noisy, _, _ = make_policy(dropout=0.0, state_noise_position=0.05, state_noise_rotation=0.05)
-    noisy.load_state_dict(plain.state_dict())
-    batch = preprocessor(make_batch())
-    losses = []
-    for policy in (plain, noisy):
-        policy.train()
-        torch.manual_seed(1)  # the same CVAE sample for both
-        losses.append(policy.forward(batch)[1]["reconstruction_loss"])
-    assert losses[0] != pytest.approx(losses[1])
-    torch.testing.assert_close(plain.predict_action_chunk(batch), noisy.predict_action_chunk(batch))
-
-
 def test_padded_steps_do_not_change_the_loss():
     policy, preprocessor, _ = make_policy()
     batch = preprocessor(make_batch())
@@ -363,7 +349,6 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"n_action_steps": CHUNK + 1}, "n_action_steps"),
         ({"crop_box": [[0.0, 0.0, 0.0]]}, "crop_box"),
         ({"scheduler_decay_steps": 10, "scheduler_warmup_steps": 10}, "scheduler_warmup_steps"),
-        ({"state_noise_position": -0.1}, "state_noise_position"),
     ],
 )
 def test_bad_config_values_are_rejected(overrides, match):

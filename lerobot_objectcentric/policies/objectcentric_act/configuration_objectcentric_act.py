@@ -63,11 +63,6 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         n_decoder_layers, latent_dim, n_vae_encoder_layers, dropout, kl_weight, temporal_ensemble_coeff:
             As in LeRobot's `ACTConfig` (same names: `ACTEncoder`/`ACTDecoder` read them from this config).
             `kl_weight` is the paper's beta.
-        state_noise_position, state_noise_rotation: Standard deviations of Gaussian noise added in training to
-            the contact-frame state the CVAE sees (position [m], each rot6d component), targets unchanged. The
-            demonstrations start from one arm pose, so without it the chunk extrapolates from the start pose
-            relative to the door, which is out of range at another placement; the noise teaches the chunk to
-            depend on the contact frame instead. 0 = off (the paper).
         lambda_position, lambda_rotation, lambda_width: lambda_p, lambda_r, lambda_w of algorithm 3.1. The paper
             balances the three MSE terms "at one tenth of training"; without a finished run to read that off,
             the defaults are ~1 / variance of each component in the contact frame on recorded door
@@ -142,8 +137,6 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     # Training and loss computation.
     dropout: float = 0.1
     kl_weight: float = 10.0
-    state_noise_position: float = 0.0
-    state_noise_rotation: float = 0.0
     lambda_position: float = 400.0
     lambda_rotation: float = 600.0
     lambda_width: float = 500.0
@@ -190,11 +183,6 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             raise ValueError(
                 f"`scheduler_warmup_steps` must be in [0, scheduler_decay_steps={self.scheduler_decay_steps}), "
                 f"got {self.scheduler_warmup_steps}."
-            )
-        if self.state_noise_position < 0 or self.state_noise_rotation < 0:
-            raise ValueError(
-                "`state_noise_position` and `state_noise_rotation` must be >= 0, got "
-                f"{self.state_noise_position} and {self.state_noise_rotation}."
             )
         if self.dim_model % self.n_heads != 0:
             raise ValueError(

@@ -137,7 +137,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             contact_point = contact_point_from_labels(points, labels)
         else:
             contact_point = points.new_zeros(points.shape[0], 3)
-        state = self._add_state_noise(pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point))
+        state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
         target = pose_to_contact_frame(batch[ACTION], rotation, contact_point)  # (B, k, 10)
         is_pad = batch.get("action_is_pad")
         if is_pad is None:
@@ -167,17 +167,6 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             "contact_error_m": contact_error.item(),
         }
         return loss, loss_dict
-
-    def _add_state_noise(self, state: Tensor) -> Tensor:
-        """Training-time Gaussian noise on the contact-frame state (see `state_noise_position`)."""
-        if not self.training or (
-            self.config.state_noise_position == 0 and self.config.state_noise_rotation == 0
-        ):
-            return state
-        std = state.new_tensor(
-            [self.config.state_noise_position] * 3 + [self.config.state_noise_rotation] * 6 + [0.0]
-        )
-        return state + torch.randn_like(state) * std
 
     def _reconstruction_loss(
         self, actions_hat: Tensor, target: Tensor, is_pad: Tensor

@@ -11,8 +11,10 @@ Usage:
 """
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import draccus
 import numpy as np
@@ -29,6 +31,7 @@ from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentri
 )
 from lerobot_objectcentric.policies.objectcentric_act.modeling_objectcentric_act import (
     contact_point_from_labels,
+    contact_point_from_scores,
 )
 from lerobot_objectcentric.speed import load_policy
 
@@ -66,14 +69,12 @@ def summarise(errors_m: list[float]) -> dict:
     }
 
 
-def measure_variation(cfg: ContactErrorConfig, variation: int) -> dict:
-    """Errors of both p* rules on `cfg.episodes` expert-driven episodes of one placement."""
+def measure_variation(
+    cfg: ContactErrorConfig, policy: Any, to_batch: Callable[[dict], dict], variation: int
+) -> dict:
+    """Errors of both p* rules on `cfg.episodes` expert-driven episodes of one placement (`policy`, `to_batch`
+    from `speed.load_policy`)."""
     env_cfg = DoorEnv(variation=variation, obs_type="clouds", obs_contact_label=True)
-    policy, to_batch, _ = load_policy(Path(cfg.policy_path), env_cfg, {}, cfg.device)
-    if policy.name != "objectcentric_act":
-        raise ValueError(
-            f"{cfg.policy_path} holds a {policy.name!r} policy; contact error needs objectcentric_act."
-        )
     envs = make_env(env_cfg, n_envs=1, use_async_envs=False)
     env = next(iter(next(iter(envs.values())).values()))
     door = env.envs[0].unwrapped
@@ -86,10 +87,14 @@ def measure_variation(cfg: ContactErrorConfig, variation: int) -> dict:
             for step in range(env_cfg.episode_length):
                 if step % cfg.stride == 0:
                     batch = to_batch(raw)
-                    truth = contact_point_from_labels(batch[OBS_POINT_CLOUD], batch[OBS_CONTACT_LABEL])
+                    points = batch[OBS_POINT_CLOUD]
+                    truth = contact_point_from_labels(points, batch[OBS_CONTACT_LABEL])
+                    scores = policy.contact_scores(batch)
                     for mode in CONTACT_POINT_MODES:
-                        policy.config.contact_point_mode = mode
-                        error = (policy.predict_contact_point(batch) - truth).norm(dim=-1).item()
+                        predicted = contact_point_from_scores(
+                            points, scores, mode, policy.config.contact_topk
+                        )
+                        error = (predicted - truth).norm(dim=-1).item()
                         errors[mode]["all_frames"].append(error)
                         if step == 0:
                             errors[mode]["first_frame"].append(error)
@@ -125,7 +130,14 @@ def main() -> None:
     if not cfg.policy_path:
         raise SystemExit("--policy_path=<checkpoint>/pretrained_model is required")
     torch.manual_seed(0)
-    results = {v: measure_variation(cfg, v) for v in cfg.variations}
+    # The env settings that shape the observation chain are the same for every placement: load once.
+    env_cfg = DoorEnv(obs_type="clouds", obs_contact_label=True)
+    policy, to_batch, _ = load_policy(Path(cfg.policy_path), env_cfg, {}, cfg.device)
+    if policy.name != "objectcentric_act":
+        raise ValueError(
+            f"{cfg.policy_path} holds a {policy.name!r} policy; contact error needs objectcentric_act."
+        )
+    results = {v: measure_variation(cfg, policy, to_batch, v) for v in cfg.variations}
     print(markdown_table(results))
     if cfg.output:
         report = {

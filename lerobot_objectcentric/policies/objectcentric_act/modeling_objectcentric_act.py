@@ -113,14 +113,19 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
     def predict_contact_point(self, batch: dict[str, Tensor]) -> Tensor:
         """Contact point p* (B, 3) in the base frame at inference: from labels with `contact_source="oracle"`,
         else from the PointNet's scores by `contact_point_mode` (algorithm 3.2, line 6)."""
-        self.eval()
         points = batch[OBS_POINT_CLOUD]
         if self.config.contact_source == "oracle":
             return contact_point_from_labels(points, _contact_labels(batch))
-        log_probs, _ = self.model.segmentation(normalize_cloud(points, self._rotation(batch)))
         return contact_point_from_scores(
-            points, log_probs[..., 1], self.config.contact_point_mode, self.config.contact_topk
+            points, self.contact_scores(batch), self.config.contact_point_mode, self.config.contact_topk
         )
+
+    @torch.no_grad()
+    def contact_scores(self, batch: dict[str, Tensor]) -> Tensor:
+        """Per-point contact log-probabilities (B, N) of the PointNet on the door-normalised cloud."""
+        self.eval()
+        log_probs, _ = self.model.segmentation(normalize_cloud(batch[OBS_POINT_CLOUD], self._rotation(batch)))
+        return log_probs[..., 1]
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """Training loss of algorithm 3.1: weighted pose MSE + beta KL in A_t, plus the segmentation loss.

@@ -118,8 +118,7 @@ def run(cfg: BenchmarkConfig) -> dict:
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     if cfg.settings.threads is not None:
         env.setdefault("OMP_NUM_THREADS", str(cfg.settings.threads))
-    jobs = plan(cfg)
-    this_run = run_jobs(jobs, cfg.out, env)
+    this_run = [] if cfg.report_only else run_jobs(plan(cfg), cfg.out, env)
     results = report.write_results(cfg, this_run)
     print(report.success_table(results))
     print(f"Results in {cfg.out.resolve()}")

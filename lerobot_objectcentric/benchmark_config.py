@@ -117,6 +117,8 @@ class BenchmarkConfig:
         configs: Config-file suffix, default the preset's; e.g. `--preset=tiny --configs=paper` trains the
             paper-size networks for a few steps, to time their inference on this machine.
         measure_speed: Time every policy's inference side by side (`speed.json`).
+        report_only: Run nothing; write the results folder from the evaluations already on disk, e.g. while
+            a long benchmark still runs. Each row is over the seeds its method has finished.
     """
 
     preset: str = "cpu"
@@ -129,6 +131,7 @@ class BenchmarkConfig:
     config_dir: str = str(CONFIG_DIR)
     configs: str | None = None
     measure_speed: bool = True
+    report_only: bool = False
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:

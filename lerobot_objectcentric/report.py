@@ -2,7 +2,8 @@
 (the paper's Figure 4-3), built from the `eval_info.json` files that `lerobot-eval` wrote.
 
 Means and standard deviations are over training seeds (sample std, ddof=1; 0 with one seed). The average
-column is the mean over the evaluated variations, per seed, then over seeds.
+column is the mean over the evaluated variations, per seed, then over seeds. A seed counts for a method once
+all its variations are evaluated; the others are listed as missing (a benchmark still running).
 """
 
 import datetime as dt
@@ -57,13 +58,16 @@ def _stats(values: list[float]) -> dict:
     }
 
 
-def collect_evaluations(cfg: BenchmarkConfig) -> list[dict]:
-    """One row per (method, seed, variation) read from its `eval_info.json`."""
-    rows = []
+def collect_evaluations(cfg: BenchmarkConfig) -> tuple[list[dict], list[str]]:
+    """One row per (method, seed, variation) read from its `eval_info.json`, and the evaluations missing."""
+    rows, missing = [], []
     for name in cfg.policies:
         for seed in cfg.seed_list():
             for variation in cfg.variations:
                 path = cfg.eval_dir(METHODS[name], seed, variation) / EVAL_INFO
+                if not path.exists():
+                    missing.append(f"{name} seed {seed} variation {variation}")
+                    continue
                 overall = json.loads(path.read_text())["overall"]
                 rows.append(
                     {
@@ -76,23 +80,29 @@ def collect_evaluations(cfg: BenchmarkConfig) -> list[dict]:
                         "eval_info": str(path),
                     }
                 )
-    return rows
+    return rows, missing
 
 
 def summarise(rows: list[dict], methods: list[str], seeds: list[int], variations: list[int]) -> dict:
-    """Per method: success % per variation and on average, as mean, std and per-seed values over seeds."""
+    """Per method: success % per variation and on average, as mean, std and per-seed values over the seeds
+    evaluated on every variation (`seeds` of the entry); methods without such a seed are left out."""
     summary = {}
     for method in methods:
         table = {(r["seed"], r["variation"]): r["pc_success"] for r in rows if r["method"] == method}
-        entry = {f"variation_{v}": _stats([table[(s, v)] for s in seeds]) for v in variations}
-        entry["average"] = _stats([float(np.mean([table[(s, v)] for v in variations])) for s in seeds])
-        summary[method] = entry
+        done = [s for s in seeds if all((s, v) in table for v in variations)]
+        if not done:
+            continue
+        entry = {f"variation_{v}": _stats([table[(s, v)] for s in done]) for v in variations}
+        entry["average"] = _stats([float(np.mean([table[(s, v)] for v in variations])) for s in done])
+        summary[method] = {**entry, "seeds": done}
     return summary
 
 
 def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
     """Write `results.json`, `table.md` and `success.png` into `cfg.out`; return the results."""
-    rows = collect_evaluations(cfg)
+    rows, missing = collect_evaluations(cfg)
+    if not rows:
+        raise FileNotFoundError(f"No eval_info.json of {cfg.policies} under {cfg.out / 'eval'} to report.")
     log = cfg.out / COMMAND_LOG
     speed = cfg.out / "speed.json"
     trained = {METHODS[n].trained_as or n for n in cfg.policies}
@@ -114,6 +124,7 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
         "budgets": {n: training_budget(cfg, METHODS[n]) for n in sorted(trained)},
         "notes": [SCRATCH_NOTE] if "act" in cfg.policies else [],
         "evaluations": rows,
+        "missing": missing,
         "summary": summarise(rows, cfg.policies, cfg.seed_list(), cfg.variations),
         "speed": json.loads(speed.read_text()) if speed.exists() else None,
         "paper": {"table_4_1": PAPER, "inference_fps": PAPER_FPS},
@@ -133,10 +144,11 @@ def _cell(stats: dict) -> str:
 def success_table(results: dict) -> str:
     """Table 4-1: rows = methods, columns = success % per variation and the average, mean ± std over seeds."""
     variations = results["settings"]["variations"]
-    header = ["Method", *[f"variation {v}" for v in variations], "average (%)"]
+    header = ["Method", *[f"variation {v}" for v in variations], "average (%)", "seeds"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, entry in results["summary"].items():
         cells = [_cell(entry[f"variation_{v}"]) for v in variations] + [_cell(entry["average"])]
+        cells.append(", ".join(map(str, entry["seeds"])))
         lines.append(f"| {results['methods'][name]['label']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -159,11 +171,12 @@ def markdown(results: dict) -> str:
     parts = [
         f"# Spatial generalisation (paper Table 4-1), preset `{results['preset']}`",
         f"Success rate [%] over {settings['eval_episodes']} episodes per variation and seed; mean ± std over "
-        f"{len(seeds)} training seed(s) {seeds}. Trained on {settings['num_demos']} demonstrations of "
+        f"the training seeds of the last column (of {seeds}). Trained on {settings['num_demos']} demonstrations of "
         f"variation 1. Machine: {m['cpu']} ({m['cpu_count']} cores), GPU {m['gpu']}, device "
         f"`{settings['device']}`, torch {m['torch']}, LeRobot {m['lerobot']}; {results['created']}.",
         success_table(results),
         *[f"Note: {note}" for note in results["notes"]],
+        *([f"Not evaluated yet: {', '.join(results['missing'])}."] if results["missing"] else []),
         "Paper (Table 4-1; average %, ours per variation from section 4.2): ACT 30.0, DP3 15.0, "
         "ours 100 / 100 / 100 / 80, average 95.0.",
         "## Training budgets",

@@ -125,6 +125,40 @@ def test_summary_is_mean_and_sample_std_over_seeds():
     assert summary["average"]["per_seed"] == [50.0, 50.0] and summary["average"]["std"] == 0.0
 
 
+def test_summary_covers_only_seeds_evaluated_on_every_variation():
+    rows = [{"method": "m", "seed": 0, "variation": v, "pc_success": 100.0} for v in (1, 2)]
+    rows.append({"method": "m", "seed": 1, "variation": 1, "pc_success": 0.0})
+    rows.append({"method": "half", "seed": 0, "variation": 2, "pc_success": 50.0})
+    summary = summarise(rows, ["m", "half"], [0, 1], [1, 2])
+    assert list(summary) == ["m"] and summary["m"]["seeds"] == [0]
+    assert summary["m"]["variation_1"]["per_seed"] == [100.0]
+
+
+def _fake_eval_info(cfg: BenchmarkConfig, method: str, seed: int, variation: int, success: float) -> None:
+    path = cfg.eval_dir(METHODS[method], seed, variation) / EVAL_INFO
+    path.parent.mkdir(parents=True)
+    overall = {"pc_success": success, "n_episodes": 20, "eval_s": 1.0}
+    path.write_text(json.dumps({"overall": overall}))
+
+
+def test_report_only_writes_partial_results_without_running_anything(tmp_path):
+    cfg = BenchmarkConfig(
+        output_dir=str(tmp_path), policies=["act", "dp3"], variations=[1, 2], report_only=True
+    )
+    with pytest.raises(FileNotFoundError, match=r"No eval_info\.json"):
+        benchmark.run(cfg)
+    for seed, variation, success in [(0, 1, 100.0), (0, 2, 50.0), (1, 1, 0.0), (1, 2, 0.0), (2, 1, 0.0)]:
+        _fake_eval_info(cfg, "act", seed, variation, success)
+    results = benchmark.run(cfg)
+    assert results["this_run"] == [] and not (tmp_path / COMMAND_LOG).exists()
+    assert list(results["summary"]) == ["act"] and results["summary"]["act"]["seeds"] == [0, 1]
+    assert results["summary"]["act"]["average"]["per_seed"] == [75.0, 0.0]
+    assert "act seed 2 variation 2" in results["missing"] and "dp3 seed 0 variation 1" in results["missing"]
+    table = (tmp_path / "table.md").read_text()
+    assert "| 37.5 ± 53.0 | 0, 1 |" in table and "Not evaluated yet: act seed 2 variation 2" in table
+    assert (tmp_path / "success.png").stat().st_size > 0
+
+
 def test_time_left_averages_finished_jobs_of_the_same_key():
     done = [Job("eval", f"e{i}", lambda: True, list, "eval/a") for i in range(2)]
     done[0].duration_s, done[1].duration_s = 60.0, 120.0

@@ -1,9 +1,9 @@
 """`lerobot-door-benchmark`: the paper's Table 4-1 (spatial generalisation) and inference speed, in one command.
 
 Records (or reuses) the variation-1 demonstrations with `lerobot-door-record`, trains every method with
-`lerobot-train` on `lerobot_objectcentric/configs/<policy>_<preset>.json` for each seed, evaluates each final checkpoint on door
-variations 1-4 with `lerobot-eval`, times every policy side by side (`speed.py`) and writes the results
-folder (`report.py`). Every step is a subprocess of LeRobot's or this plugin's console scripts, so the
+`lerobot-train` on `lerobot_objectcentric/configs/<policy>_<preset>.json` for each seed, evaluates each
+final checkpoint on door variations 1-4 with `lerobot-eval`, times every policy side by side (`speed.py`)
+and writes the results folder (`report.py`). Every step is a subprocess of LeRobot's or this plugin's console scripts, so the
 numbers are those a user gets from the same commands. Finished work is reused; see `benchmark_jobs`.
 
 `lerobot-door-demo` is the same orchestration with the `demo` selection: the `cpu` preset, only

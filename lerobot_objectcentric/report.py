@@ -101,8 +101,12 @@ def summarise(rows: list[dict], methods: list[str], seeds: list[int], variations
 def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
     """Write `results.json`, `table.md` and `success.png` into `cfg.out`; return the results."""
     rows, missing = collect_evaluations(cfg)
-    if not rows:
-        raise FileNotFoundError(f"No eval_info.json of {cfg.policies} under {cfg.out / 'eval'} to report.")
+    summary = summarise(rows, cfg.policies, cfg.seed_list(), cfg.variations)
+    if not summary:
+        raise FileNotFoundError(
+            f"No eval_info.json under {cfg.out / 'eval'} completes a seed of {cfg.policies} on variations "
+            f"{cfg.variations}: nothing to report."
+        )
     log = cfg.out / COMMAND_LOG
     speed = cfg.out / "speed.json"
     trained = {METHODS[n].trained_as or n for n in cfg.policies}
@@ -125,7 +129,7 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
         "notes": [SCRATCH_NOTE] if "act" in cfg.policies else [],
         "evaluations": rows,
         "missing": missing,
-        "summary": summarise(rows, cfg.policies, cfg.seed_list(), cfg.variations),
+        "summary": summary,
         "speed": json.loads(speed.read_text()) if speed.exists() else None,
         "paper": {"table_4_1": PAPER, "inference_fps": PAPER_FPS},
         "commands": [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else [],

@@ -24,6 +24,9 @@ class DoorSceneConfig:
     point-cloud policies) or "state"; `cloud_render_scale` renders the depth deprojected into the clouds
     this many times larger than the images. `obs_contact_label` adds the ground-truth contact label to the
     observations (oracle ablation only).
+    Rendering: `render_height` x `render_width` [px] is the size of `render()`'s image, i.e. of
+    `lerobot-eval`'s videos (large enough to see the grasp); it is rendered only when asked for, so the
+    observation images (`observation_height` x `observation_width`) and their cost do not change.
     """
 
     fps: int = 10
@@ -45,6 +48,9 @@ class DoorSceneConfig:
     num_points: int = 1024
     scene_num_points: int = 1024
     obs_contact_label: bool = False
+    # Rendering (videos)
+    render_height: int = 384
+    render_width: int = 384
 
     def __post_init__(self) -> None:
         from gym_door import variations
@@ -58,6 +64,10 @@ class DoorSceneConfig:
         )
         if self.episode_length < 1:
             raise ValueError(f"episode_length must be >= 1, got {self.episode_length}")
+        for name in ("render_height", "render_width"):
+            # 640 px: the offscreen buffer of gym_door's scene (`assets/door.xml`).
+            if not 1 <= getattr(self, name) <= 640:
+                raise ValueError(f"{name} must be between 1 and 640 px, got {getattr(self, name)}")
 
     def scene_kwargs(self) -> dict:
         """Constructor kwargs of `gym_door.env.DoorEnv` (the time limit is added by `gym.make`)."""
@@ -72,6 +82,8 @@ class DoorSceneConfig:
             "obs_type": self.obs_type,
             "observation_height": self.observation_height,
             "observation_width": self.observation_width,
+            "render_height": self.render_height,
+            "render_width": self.render_width,
             "cloud_render_scale": self.cloud_render_scale,
             "num_points": self.num_points,
             "scene_num_points": self.scene_num_points,

@@ -64,6 +64,21 @@ def load_policy(
     Returns:
         (policy in eval mode, `to_batch(raw observation) -> preprocessed batch`, `act(raw) -> numpy action`).
     """
+    policy, to_batch, to_action = load_policy_chain(checkpoint, env_cfg, overrides, device)
+
+    def act(raw: dict) -> np.ndarray:
+        with torch.inference_mode():
+            return to_action(policy.select_action(to_batch(raw)))
+
+    return policy, to_batch, act
+
+
+def load_policy_chain(
+    checkpoint: Path, env_cfg: DoorEnv, overrides: dict, device: str
+) -> tuple[Any, Callable[[dict], dict], Callable[[torch.Tensor], np.ndarray]]:
+    """`load_policy`'s pieces: the policy, `to_batch`, and `to_action(policy action (B, action_dim)) -> numpy
+    env action` (post-processor, env post-processor), for callers that handle more than the next action
+    (the visualiser post-processes the queued chunk)."""
     policy_cfg = PreTrainedConfig.from_pretrained(
         checkpoint,
         cli_overrides=[f"--{k}={json.dumps(v) if isinstance(v, bool) else v}" for k, v in overrides.items()],
@@ -84,13 +99,10 @@ def load_policy(
         observation["task"] = [TASK]
         return preprocessor(env_preprocessor(observation))
 
-    def act(raw: dict) -> np.ndarray:
-        with torch.inference_mode():
-            action = policy.select_action(to_batch(raw))
-        action = env_postprocessor({ACTION: postprocessor(action)})[ACTION]
-        return action.to("cpu").numpy()
+    def to_action(action: torch.Tensor) -> np.ndarray:
+        return env_postprocessor({ACTION: postprocessor(action)})[ACTION].to("cpu").numpy()
 
-    return policy, to_batch, act
+    return policy, to_batch, to_action
 
 
 def time_policy(

@@ -62,7 +62,7 @@ def test_full_observation_shapes_and_dtypes(full_env):
     assert info["contact_label"].shape == (1024,) and info["contact_label"].dtype == np.float32
     assert info["door_pose"].shape == (7,) and info["handle_pose"].shape == (7,)
     frame = full_env.render()
-    assert frame.shape == (128, 128, 3) and frame.dtype == np.uint8
+    assert frame.shape == (384, 384, 3) and frame.dtype == np.uint8  # render_height x render_width
 
 
 @pytest.mark.parametrize("obs_type", ["clouds", "state"])
@@ -258,3 +258,36 @@ def test_depth_encoding():
     encoded = sensing.encode_depth(np.array([[0.0, 1.0], [2.0, 5.0]]))
     assert encoded.shape == (2, 2, 3) and encoded.dtype == np.uint8
     np.testing.assert_array_equal(encoded[..., 0], [[0, 128], [255, 255]])
+
+
+def test_render_has_its_own_size_and_leaves_the_observation_unchanged():
+    big = DoorEnv(**SMALL, render_height=96, render_width=80)
+    same = DoorEnv(**SMALL, render_height=64, render_width=64)
+    try:
+        obs, _ = big.reset(seed=0)
+        reference, _ = same.reset(seed=0)
+        frame = big.render()
+        assert frame.shape == (96, 80, 3) and frame.dtype == np.uint8 and frame.std() > 0
+        assert big.render() is frame  # rendered once per step
+        for key in ("front", "front_depth"):
+            np.testing.assert_array_equal(obs["pixels"][key], reference["pixels"][key])
+        np.testing.assert_array_equal(obs["point_cloud"], reference["point_cloud"])
+        assert same.render() is reference["pixels"]["front"]  # same size: the observation's frame
+        obs, *_ = big.step(hold(obs))
+        assert big.render() is not frame and big.render().shape == (96, 80, 3)
+    finally:
+        big.close()
+        same.close()
+
+
+@pytest.mark.parametrize("knob", ["render_height", "render_width"])
+def test_render_size_knobs_are_validated(knob):
+    from lerobot_objectcentric.env_config import DoorSceneConfig
+
+    with pytest.raises(ValueError, match=knob):
+        DoorSceneConfig(**{knob: 641})
+    with pytest.raises(ValueError, match=knob):
+        DoorSceneConfig(**{knob: 0})
+    with pytest.raises(ValueError, match=knob):
+        DoorEnv(**{knob: 700})
+    assert DoorSceneConfig(**{knob: 200}).scene_kwargs()[knob] == 200

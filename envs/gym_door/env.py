@@ -45,7 +45,9 @@ class DoorEnv(gym.Env):
         variation: named door placement 1-4 (`gym_door.variations.VARIATIONS`).
         fps: control rate [Hz], 10-20.
         obs_type: "full", "clouds" or "state".
-        observation_height, observation_width: image size [px] of `pixels` and `render()`.
+        observation_height, observation_width: image size [px] of `pixels`.
+        render_height, render_width: size [px] of `render()`'s image (the videos of `lerobot-eval`), rendered
+            only when `render()` is called, so it does not change the observations or their cost.
         cloud_render_scale: the depth/segmentation image deprojected into the clouds is this many times
             larger than the images (more door points at small image sizes).
         num_points, scene_num_points: sizes of `point_cloud` and `scene_point_cloud`.
@@ -72,6 +74,8 @@ class DoorEnv(gym.Env):
         obs_type: str = "full",
         observation_height: int = 128,
         observation_width: int = 128,
+        render_height: int = 384,
+        render_width: int = 384,
         cloud_render_scale: int = 1,
         num_points: int = 1024,
         scene_num_points: int = 1024,
@@ -93,6 +97,8 @@ class DoorEnv(gym.Env):
         for name, value in [
             ("observation_height", observation_height),
             ("observation_width", observation_width),
+            ("render_height", render_height),
+            ("render_width", render_width),
             ("cloud_render_scale", cloud_render_scale),
             ("num_points", num_points),
             ("scene_num_points", scene_num_points),
@@ -101,6 +107,10 @@ class DoorEnv(gym.Env):
                 raise ValueError(f"{name}={value!r} must be a positive integer.")
         if max(observation_height, observation_width) * cloud_render_scale > 640:
             raise ValueError("observation size * cloud_render_scale must be <= 640 px (offscreen buffer).")
+        if max(render_height, render_width) > 640:
+            raise ValueError(
+                f"render_height={render_height}, render_width={render_width} must be <= 640 px (offscreen buffer)."
+            )
         self.fps = v.validate_fps(fps)
         self.placement = v.resolve_placement(variation, door_xy, door_yaw_deg)
         self.door_scale = v.validate_door_scale(door_scale)
@@ -109,6 +119,7 @@ class DoorEnv(gym.Env):
         self.placement_noise, self.obs_contact_label = placement_noise, obs_contact_label
         self.terminate_on_success = terminate_on_success
         self.image_size = (observation_height, observation_width)
+        self.render_size = (render_height, render_width)
         self.cloud_size = (observation_height * cloud_render_scale, observation_width * cloud_render_scale)
         self.num_points, self.scene_num_points = num_points, scene_num_points
         self.metadata = {**self.metadata, "render_fps": self.fps}
@@ -128,6 +139,7 @@ class DoorEnv(gym.Env):
         self._camera_id = self.model.camera(c.CAMERA).id
         self._renderer: CameraRenderer | None = None
         self._frame: np.ndarray | None = None
+        self._render_frame: np.ndarray | None = None
         self.grasp_point_local = np.zeros(3)
         self._is_success = False
         self.observation_space = self._make_observation_space()
@@ -193,7 +205,7 @@ class DoorEnv(gym.Env):
     def _observe(self, ik_clamped: bool) -> tuple[dict[str, Any], dict[str, Any]]:
         state = self.privileged_state()
         self._is_success |= bool(state.door_angle >= c.SUCCESS_ANGLE)
-        self._frame = None
+        self._frame = self._render_frame = None
         obs: dict[str, Any] = {"agent_pos": state.ee_pose}
         info: dict[str, Any] = {
             "is_success": self._is_success,
@@ -236,7 +248,7 @@ class DoorEnv(gym.Env):
 
     def _get_renderer(self) -> CameraRenderer:
         if self._renderer is None:
-            size = max(*self.cloud_size, *self.image_size)
+            size = max(*self.cloud_size, *self.image_size, *self.render_size)
             self._renderer = CameraRenderer(self.model, c.CAMERA, size, size)
         return self._renderer
 
@@ -251,10 +263,14 @@ class DoorEnv(gym.Env):
         mujoco.mj_forward(self.model, self.data)
 
     def render(self) -> np.ndarray:
-        """The `front` camera's colour image, uint8 (H, W, 3) (the observation's frame when there is one)."""
-        if self._frame is None:
-            self._frame = self._get_renderer().rgb(self.data, *self.image_size)
-        return self._frame
+        """The `front` camera's colour image, uint8 (render_height, render_width, 3), rendered once per step
+        on the first call (the observation's frame when both sizes agree)."""
+        if self._render_frame is None:
+            if self._frame is not None and self.render_size == self.image_size:
+                self._render_frame = self._frame
+            else:
+                self._render_frame = self._get_renderer().rgb(self.data, *self.render_size)
+        return self._render_frame
 
     def close(self) -> None:
         if self._renderer is not None:

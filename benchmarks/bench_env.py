@@ -1,9 +1,10 @@
-"""Benchmark gym_door: scripted-expert success per variation and control steps per second.
+"""Benchmark gym_door: scripted-expert success per arm and variation, and control steps per second.
 
-    MUJOCO_GL=egl python benchmarks/bench_env.py --expert --episodes 50      # success table
+    MUJOCO_GL=egl python benchmarks/bench_env.py --expert --episodes 50      # success table, both arms
     MUJOCO_GL=egl python benchmarks/bench_env.py --speed --steps 100         # speed table
+    MUJOCO_GL=egl python benchmarks/bench_env.py --expert --robots ur5e      # one arm
 
-Without --expert/--speed both run. Expert episodes use seeds 0..episodes-1 and `obs_type="state"` (the
+Without --expert/--speed both run, for every arm in `--robots` (default: all of `gym_door.robots.ROBOTS`). Expert episodes use seeds 0..episodes-1 and `obs_type="state"` (the
 physics and the expert do not depend on rendering, so the outcome is the same as with full observations);
 an episode stops at success, which `info["is_success"]` latches anyway. Tables are printed as markdown.
 """
@@ -21,11 +22,12 @@ import numpy as np
 from gym_door.constants import EPISODE_STEPS
 from gym_door.env import DoorEnv
 from gym_door.expert import DoorExpert
+from gym_door.robots import ROBOTS
 
 
-def expert_episode(variation: int, seed: int, fps: int) -> tuple[bool, int, int]:
+def expert_episode(robot: str, variation: int, seed: int, fps: int) -> tuple[bool, int, int]:
     """One expert episode: (success, control steps to success or the limit, steps with ik_clamped)."""
-    env = DoorEnv(variation=variation, fps=fps, obs_type="state")
+    env = DoorEnv(variation=variation, fps=fps, obs_type="state", robot=robot)
     env.reset(seed=seed)
     expert = DoorExpert(env.fps)
     expert.reset(env.privileged_state())
@@ -40,13 +42,13 @@ def expert_episode(variation: int, seed: int, fps: int) -> tuple[bool, int, int]
     return bool(info["is_success"]), steps, clamped
 
 
-def bench_expert(variations: list[int], episodes: int, fps: int, workers: int) -> None:
+def bench_expert(robots: list[str], variations: list[int], episodes: int, fps: int, workers: int) -> None:
     print(f"\n### Scripted expert, {episodes} seeded episodes per variation, fps={fps}\n")
-    print("| variation | success | rate | mean steps to success | episodes with ik_clamped |")
-    print("|---|---|---|---|---|")
+    print("| robot | variation | success | rate | mean steps to success | episodes with ik_clamped |")
+    print("|---|---|---|---|---|---|")
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        for variation in variations:
-            jobs = [pool.submit(expert_episode, variation, seed, fps) for seed in range(episodes)]
+        for robot, variation in [(r, v) for r in robots for v in variations]:
+            jobs = [pool.submit(expert_episode, robot, variation, seed, fps) for seed in range(episodes)]
             results = [job.result() for job in jobs]
             successes = [steps for ok, steps, _ in results if ok]
             failed = [seed for seed, (ok, _, _) in enumerate(results) if not ok]
@@ -54,14 +56,14 @@ def bench_expert(variations: list[int], episodes: int, fps: int, workers: int) -
             mean_steps = f"{np.mean(successes):.1f}" if successes else "-"
             note = f" (failed seeds {failed})" if failed else ""
             print(
-                f"| {variation} | {len(successes)}/{episodes}{note} | {100 * len(successes) / episodes:.0f}% "
+                f"| {robot} | {variation} | {len(successes)}/{episodes}{note} | {100 * len(successes) / episodes:.0f}% "
                 f"| {mean_steps} | {clamped} |"
             )
 
 
-def steps_per_second(obs_type: str, steps: int, fps: int) -> float:
+def steps_per_second(robot: str, obs_type: str, steps: int, fps: int) -> float:
     """Control steps per second of the expert-driven env (reset excluded)."""
-    env = DoorEnv(fps=fps, obs_type=obs_type)
+    env = DoorEnv(fps=fps, obs_type=obs_type, robot=robot)
     env.reset(seed=0)
     expert = DoorExpert(env.fps)
     expert.reset(env.privileged_state())
@@ -74,17 +76,18 @@ def steps_per_second(obs_type: str, steps: int, fps: int) -> float:
     return steps / elapsed
 
 
-def bench_speed(steps: int, fps: int) -> None:
+def bench_speed(robots: list[str], steps: int, fps: int) -> None:
     print(
         f"\n### Control steps per second, fps={fps} ({round(1 / (fps * 0.002))} physics steps each), "
         f"128x128 images, {os.cpu_count()} CPUs, {platform.processor() or platform.machine()}\n"
     )
-    print("| obs_type | renders | steps/s | ms/step |")
-    print("|---|---|---|---|")
+    print("| robot | obs_type | renders | steps/s | ms/step |")
+    print("|---|---|---|---|---|")
     renders = {"full": "RGB + depth/segmentation", "clouds": "depth/segmentation", "state": "none"}
-    for obs_type in ("full", "clouds", "state"):
-        rate = steps_per_second(obs_type, steps, fps)
-        print(f"| {obs_type} | {renders[obs_type]} | {rate:.1f} | {1000 / rate:.1f} |")
+    for robot in robots:
+        for obs_type in ("full", "clouds", "state"):
+            rate = steps_per_second(robot, obs_type, steps, fps)
+            print(f"| {robot} | {obs_type} | {renders[obs_type]} | {rate:.1f} | {1000 / rate:.1f} |")
 
 
 def main() -> None:
@@ -92,6 +95,7 @@ def main() -> None:
     parser.add_argument("--expert", action="store_true", help="measure the scripted expert's success")
     parser.add_argument("--speed", action="store_true", help="measure control steps per second")
     parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--robots", nargs="+", choices=sorted(ROBOTS), default=sorted(ROBOTS))
     parser.add_argument("--variations", type=int, nargs="+", default=[1, 2, 3, 4])
     parser.add_argument("--steps", type=int, default=100, help="control steps per speed measurement")
     parser.add_argument("--fps", type=int, default=10)
@@ -99,9 +103,9 @@ def main() -> None:
     args = parser.parse_args()
     run_all = not (args.expert or args.speed)
     if args.expert or run_all:
-        bench_expert(args.variations, args.episodes, args.fps, args.workers)
+        bench_expert(args.robots, args.variations, args.episodes, args.fps, args.workers)
     if args.speed or run_all:
-        bench_speed(args.steps, args.fps)
+        bench_speed(args.robots, args.steps, args.fps)
 
 
 if __name__ == "__main__":

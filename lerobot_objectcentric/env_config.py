@@ -20,6 +20,8 @@ class DoorSceneConfig:
     `door_scale`, `camera_xyz` [m], `camera_lookat` [m] given overrides that part of the placement.
     Ranges are those of `gym_door.variations`; a value outside gets a ValueError naming the knob.
     `placement_noise` adds the per-episode noise (+-2 cm, +-3 deg).
+    Arm: `robot` "panda" (Franka Panda) or "ur5e" (UR5e), both with the Robotiq 2F-85 (`gym_door.robots`);
+    the same task, action and `agent_pos` on either, which starts at the same gripper pose.
     Sensing: `obs_type` "full" (clouds and camera images), "clouds" (no colour render: faster, for the
     point-cloud policies) or "state"; `cloud_render_scale` renders the depth deprojected into the clouds
     this many times larger than the images. `obs_contact_label` adds the ground-truth contact label to the
@@ -53,8 +55,9 @@ class DoorSceneConfig:
     render_width: int = 384
 
     def __post_init__(self) -> None:
-        from gym_door import variations
+        from gym_door import robots, variations
 
+        robots.get_robot(self.robot)
         variations.validate_fps(self.fps)
         variations.resolve_placement(self.variation, self.door_xy, self.door_yaw_deg)
         variations.validate_door_scale(self.door_scale)
@@ -100,7 +103,7 @@ class DoorSceneConfig:
 @EnvConfig.register_subclass("door")
 @dataclass
 class DoorEnv(DoorSceneConfig, EnvConfig):
-    """A Franka Panda opening a hinged door (`gym_door/OpenDoor-v0`); see `DoorSceneConfig` for the knobs."""
+    """A Panda or UR5e opening a hinged door (`gym_door/OpenDoor-v0`); see `DoorSceneConfig` for the knobs."""
 
     task: str | None = "OpenDoor-v0"
     fps: int = 10

@@ -1,4 +1,4 @@
-"""`DoorEnv`: a Franka Panda opens a hinged door by its handle, observed by one fixed camera."""
+"""`DoorEnv`: a Franka Panda or a UR5e opens a hinged door by its handle, observed by one fixed camera."""
 
 from typing import Any, ClassVar
 
@@ -13,6 +13,7 @@ from gym_door import variations as v
 from gym_door.controller import WORKSPACE_HIGH, WORKSPACE_LOW, ArmController, gripper_ctrl
 from gym_door.privileged import PrivilegedState, read_privileged_state
 from gym_door.rendering import CameraRenderer
+from gym_door.robots import get_robot
 from gym_door.rotations import rot6d_to_matrix
 
 OBS_TYPES = ("full", "clouds", "state")
@@ -21,7 +22,7 @@ GRASP_OFFSET_RANGE = 0.02  # [m] the grasp point is drawn uniformly within +-thi
 
 
 class DoorEnv(gym.Env):
-    """Door opening with a position-controlled Panda: absolute end-effector targets executed by mink IK.
+    """Door opening with a position-controlled arm: absolute end-effector targets executed by mink IK.
 
     Action: float32 (10,) `[x, y, z, rot6d (6), gripper opening]`, target of the `pinch` site in the base
     frame [m] and the pad distance [m] (0 closed, 0.085 open). Each control step runs the IK and
@@ -56,7 +57,7 @@ class DoorEnv(gym.Env):
             the door's turn about it [deg] (ranges in `gym_door.variations`).
         door_scale: uniform size factor of the door and frame (the handle keeps its size).
         camera_xyz, camera_lookat: camera position and the point it looks at [m].
-        robot: arm model, "panda".
+        robot: arm with the Robotiq 2F-85, a key of `gym_door.robots.ROBOTS`: "panda" or "ur5e".
         placement_noise: add the per-episode noise (+-2 cm, +-3 deg) to the placement.
         terminate_on_success: end the episode as soon as the door is open (see Reward).
         render_mode: "rgb_array".
@@ -111,6 +112,7 @@ class DoorEnv(gym.Env):
             raise ValueError(
                 f"render_height={render_height}, render_width={render_width} must be <= 640 px (offscreen buffer)."
             )
+        self.arm = get_robot(robot)
         self.fps = v.validate_fps(fps)
         self.placement = v.resolve_placement(variation, door_xy, door_yaw_deg)
         self.door_scale = v.validate_door_scale(door_scale)
@@ -129,10 +131,12 @@ class DoorEnv(gym.Env):
         scene.place_camera(self.model, self._camera_xyz, self._camera_lookat)
         self.n_substeps = max(1, round(1.0 / (self.fps * self.model.opt.timestep)))
         self.controller = ArmController(
-            scene.build_arm_model(robot), self.n_substeps * self.model.opt.timestep
+            scene.build_arm_model(robot),
+            dict(zip(self.arm.joints, self.arm.max_velocity, strict=True)),
+            self.n_substeps * self.model.opt.timestep,
         )
-        self._arm_qpos = np.array([self.model.joint(j).qposadr[0] for j in c.ARM_JOINTS])
-        self._arm_ctrl = np.array([self.model.actuator(a).id for a in c.ARM_ACTUATORS])
+        self._arm_qpos = np.array([self.model.joint(j).qposadr[0] for j in self.arm.joints])
+        self._arm_ctrl = np.array([self.model.actuator(a).id for a in self.arm.actuators])
         self._gripper_ctrl = self.model.actuator(c.GRIPPER_ACTUATOR).id
         self._hinge_qpos = self.model.joint(c.HINGE_JOINT).qposadr[0]
         self._door_geoms = np.array([self.model.geom(g).id for g in c.DOOR_GEOMS])
@@ -173,11 +177,11 @@ class DoorEnv(gym.Env):
             xy, yaw = np.asarray(self.placement.door_xy), np.deg2rad(self.placement.door_yaw_deg)
         scene.place_door(self.model, xy, yaw)
         self.grasp_point_local = np.array([0.0, self.np_random.uniform(-1, 1) * GRASP_OFFSET_RANGE, 0.0])
-        self.data.qpos[self._arm_qpos] = c.HOME_QPOS
-        self.data.ctrl[self._arm_ctrl] = c.HOME_QPOS
+        self.data.qpos[self._arm_qpos] = self.arm.home_qpos
+        self.data.ctrl[self._arm_ctrl] = self.arm.home_qpos
         self.data.ctrl[self._gripper_ctrl] = gripper_ctrl(c.GRIPPER_MAX_WIDTH)
         mujoco.mj_forward(self.model, self.data)
-        self.controller.reset(np.asarray(c.HOME_QPOS))
+        self.controller.reset(np.asarray(self.arm.home_qpos))
         self._is_success = False
         return self._observe(ik_clamped=False)
 

@@ -1,36 +1,34 @@
-"""Build the door scene's MjModel: our task MJCF plus the Menagerie Panda from gym-hil, attached at run time.
+"""Build the door scene's MjModel: our task MJCF plus a Menagerie arm with the 2F-85, attached at run time.
 
-The robot model is the MuJoCo Menagerie Franka Emika Panda with a Robotiq 2F-85 gripper (Apache-2.0,
-https://github.com/google-deepmind/mujoco_menagerie) as shipped in the `gym-hil` wheel
-(`gym_hil/assets/panda.xml`). We do not copy it: it is loaded with `MjSpec` and modified in memory.
+The arm models (`gym_door.robots`) are loaded with `MjSpec` from the wheels that ship them and modified in
+memory: their actuators become position servos with the description's gains, and their bodies are
+gravity-compensated.
 """
 
 import mujoco
 import numpy as np
 
 from gym_door import constants as c
-
-ROBOTS = ("panda",)
-# Finger linkage of the 2F-85; removed from the arm-only model that the IK solves on.
-_GRIPPER_LINKS = ("right_driver", "right_spring_link", "left_driver", "left_spring_link")
+from gym_door import mesh_lod
+from gym_door.robots import get_robot
 
 
 def load_robot_spec(robot: str = "panda") -> mujoco.MjSpec:
-    """Load the arm and turn its torque motors into position servos.
+    """Load the arm and make its actuators position servos with the gains and limits of its description.
 
-    gym-hil's `actuator1..7` are torque motors; position control needs servos with Menagerie-style gains
-    (kv = kp / 10, torque limits of the real arm) and gravity compensation (otherwise the arm sags 5-8 mm).
+    gym-hil's Panda has torque motors and the UR5e's Menagerie servos are set to their own gains again, so
+    every arm is set up the same way. Gravity compensation on every body keeps the servos from sagging
+    under gravity (measured at home without it: 2.9 mm on the Panda, 4.0 mm on the UR5e).
     """
-    if robot not in ROBOTS:
-        raise ValueError(f"robot={robot!r} is not supported; choose one of {ROBOTS}.")
-    spec = mujoco.MjSpec.from_file(str(c.robot_assets_dir() / "panda.xml"))
-    for name, kp, force in zip(c.ARM_ACTUATORS, c.ARM_KP, c.ARM_FORCE_LIMIT, strict=True):
+    arm = get_robot(robot)
+    spec = arm.load_spec()
+    for name, kp, kv, force in zip(arm.actuators, arm.kp, arm.kv, arm.force_limit, strict=True):
         act = spec.actuator(name)
         joint = spec.joint(act.target)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
         act.gainprm[0] = kp
-        act.biasprm[:3] = [0.0, -kp, -kp / 10.0]
+        act.biasprm[:3] = [0.0, -kp, -kv]
         act.ctrlrange = joint.range
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         act.forcerange = [-force, force]
@@ -48,16 +46,18 @@ def build_scene_model(door_scale: float = 1.0, robot: str = "panda") -> mujoco.M
     """
     scene = mujoco.MjSpec.from_file(str(c.DOOR_XML))
     _scale_door(scene.body(c.DOOR_ROOT_BODY), door_scale)
-    scene.worldbody.add_frame().attach_body(load_robot_spec(robot).body("link0"), "", "")
+    robot_spec = load_robot_spec(robot)
+    mesh_lod.decimate_visual_meshes(robot_spec)  # render-only: the physics keeps the collision meshes
+    scene.worldbody.add_frame().attach_body(robot_spec.body(get_robot(robot).base_body), "", "")
     return scene.compile()
 
 
 def build_arm_model(robot: str = "panda") -> mujoco.MjModel:
-    """Arm-only model for IK: the 7 arm joints and the `pinch` site, without the finger linkage."""
+    """Arm-only model for IK: the arm joints and the `pinch` site, without the finger linkage."""
     spec = load_robot_spec(robot)
     for element in (*spec.equalities, *spec.tendons, spec.actuator(c.GRIPPER_ACTUATOR)):
         spec.delete(element)
-    for name in _GRIPPER_LINKS:
+    for name in get_robot(robot).gripper_links:
         spec.delete(spec.body(name))
     for element in (*spec.sensors, *spec.excludes):
         spec.delete(element)

@@ -139,6 +139,13 @@ def test_lerobot_eval_runs_door_episodes_in_async_envs_with_a_lerobot_act(tmp_pa
     assert all(Path(p).is_file() for p in info["overall"]["video_paths"])
 
 
+def test_lerobot_eval_runs_a_panda_trained_checkpoint_on_the_ur5e(door_dataset, tmp_path):
+    checkpoint = train(door_dataset, tmp_path / "train", *TINY_OBJECTCENTRIC, "--steps=1", "--save_freq=1")
+    info = evaluate(checkpoint, tmp_path / "eval", "--env.robot=ur5e")
+    assert info["overall"]["n_episodes"] == 1
+    assert [Path(p).is_file() for p in info["overall"]["video_paths"]] == [True]
+
+
 def test_train_resume_finetune_and_eval_objectcentric_act(door_dataset, tmp_path):
     out = tmp_path / "train"
     checkpoint = train(door_dataset, out, *TINY_OBJECTCENTRIC, "--steps=2", "--save_freq=2")

@@ -10,7 +10,10 @@ import pytest
 from gym_door.constants import EPISODE_STEPS, GRIPPER_MAX_WIDTH
 from gym_door.env import DoorEnv
 from gym_door.expert import APPROACH_TIME, CLOSE_TIME, DESCEND_TIME, DoorExpert
+from gym_door.robots import ROBOTS
 from gym_door.rotations import rot6d_to_matrix
+
+ARMS = sorted(ROBOTS)
 
 
 def run_expert(env: DoorEnv, seed: int) -> tuple[bool, list[np.ndarray], list[dict]]:
@@ -28,19 +31,21 @@ def run_expert(env: DoorEnv, seed: int) -> tuple[bool, list[np.ndarray], list[di
     return False, actions, infos
 
 
+@pytest.mark.parametrize("robot", ARMS)
 @pytest.mark.parametrize("variation", [1, 2, 3, 4])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_expert_opens_the_door(variation, seed):
-    env = DoorEnv(variation=variation, obs_type="state")
+def test_expert_opens_the_door(variation, seed, robot):
+    env = DoorEnv(variation=variation, obs_type="state", robot=robot)
     success, _, infos = run_expert(env, seed)
     assert success, (
-        f"variation {variation}, seed {seed}: door reached {np.rad2deg(infos[-1]['door_angle']):.1f} deg"
+        f"{robot}, variation {variation}, seed {seed}: door reached {np.rad2deg(infos[-1]['door_angle']):.1f} deg"
     )
     assert not any(info["ik_clamped"] for info in infos)
 
 
-def test_expert_succeeds_at_20_hz():
-    env = DoorEnv(variation=4, fps=20, obs_type="state")
+@pytest.mark.parametrize("robot", ARMS)
+def test_expert_succeeds_at_20_hz(robot):
+    env = DoorEnv(variation=4, fps=20, obs_type="state", robot=robot)
     assert run_expert(env, seed=3)[0]
 
 
@@ -54,8 +59,9 @@ def test_expert_actions_follow_the_contract():
         assert 0.0 <= action[9] <= GRIPPER_MAX_WIDTH
 
 
-def test_expert_closes_on_the_episode_grasp_point():
-    env = DoorEnv(obs_type="state")
+@pytest.mark.parametrize("robot", ARMS)
+def test_expert_closes_on_the_episode_grasp_point(robot):
+    env = DoorEnv(obs_type="state", robot=robot)
     env.reset(seed=4)
     expert = DoorExpert(env.fps)
     expert.reset(env.privileged_state())

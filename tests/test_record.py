@@ -69,6 +69,17 @@ def test_recording_is_deterministic(tmp_path):
             torch.testing.assert_close(a[i][key], b[i][key], rtol=0, atol=0)
 
 
+def test_records_with_the_ur5e(tmp_path):
+    ds = _record(tmp_path / "ur5e", num_episodes=1, seed=0, robot="ur5e")
+    assert ds.meta.robot_type == "ur5e"
+    assert ds.num_frames == SHORT["episode_length"]
+    # The episode starts at the same gripper pose as on the Panda: pinch at (0.30, 0, 0.60) m.
+    torch.testing.assert_close(
+        ds[0]["observation.state"][:3], torch.tensor([0.30, 0.0, 0.60]), atol=1e-3, rtol=0
+    )
+    assert ds[0]["observation.point_cloud"].shape == (1024, 3)
+
+
 def test_rerun_appends_new_seeds(tmp_path):
     root = tmp_path / "door"
     _record(root, num_episodes=1, seed=5)
@@ -93,6 +104,7 @@ def test_append_with_other_sensing_settings_is_refused(tmp_path):
         ({"door_yaw_deg": 170.0}, "door_yaw_deg"),
         ({"door_scale": 10.0}, "door_scale"),
         ({"variation": 9}, "variation"),
+        ({"robot": "kuka"}, r"robot='kuka' is not supported"),
     ],
 )
 def test_bad_arguments_get_clear_errors(kwargs, match):

@@ -11,7 +11,7 @@ import multiprocessing as mp
 import signal
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import draccus
@@ -21,6 +21,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import ACTION, HF_LEROBOT_HOME, OBS_IMAGES, OBS_STATE
 from tqdm import tqdm
 
+from gym_door import variations
 from gym_door.constants import TASK
 from gym_door.expert import DoorExpert
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD, OBS_SCENE_POINT_CLOUD
@@ -33,6 +34,11 @@ SEED_KEY = "episode_seed"
 @dataclass
 class DoorRecordConfig(DoorSceneConfig):
     """Arguments of `lerobot-door-record` (the scene knobs come from `DoorSceneConfig`).
+
+    The gripper's start pose is varied by default (`start_xyz_noise`, `start_yaw_noise_deg`: the ranges that
+    cover every door placement of the knob ranges, `gym_door.variations.COVERING_START_*`): a policy that
+    acts in the door's frame then meets, at any placement, a start pose relative to the door that it has
+    seen. `--start_xyz_noise="[0,0,0]" --start_yaw_noise_deg=0` records from the home pose only.
 
     Args:
         repo_id: Dataset id, `user/name`.
@@ -47,6 +53,10 @@ class DoorRecordConfig(DoorSceneConfig):
         use_videos: Store the camera streams as MP4 videos (else PNG images).
     """
 
+    start_xyz_noise: list[float] | None = field(
+        default_factory=lambda: list(variations.COVERING_START_XYZ_NOISE)
+    )
+    start_yaw_noise_deg: float = variations.COVERING_START_YAW_NOISE_DEG
     repo_id: str = "local/door_v1"
     root: str | None = None
     num_episodes: int = 40

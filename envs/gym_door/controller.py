@@ -44,6 +44,9 @@ class ArmController:
             frame_name=c.EE_SITE, frame_type="site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3
         )
         self._posture_task = mink.PostureTask(arm_model, cost=1e-2)
+        # A weak pull towards q_start in `settle`: it picks the redundant solution near home without
+        # biasing the converged pose (as the control posture cost does by ~1 mm).
+        self._settle_posture_task = mink.PostureTask(arm_model, cost=1e-5)
         self._limits = [mink.ConfigurationLimit(arm_model), mink.VelocityLimit(arm_model, dict(max_velocity))]
         self._dt = control_dt / iterations
         self._iterations = iterations
@@ -63,9 +66,10 @@ class ArmController:
             ValueError: when the pose is not reached within the tolerances (unreachable start pose).
         """
         self.reset(q_start)
+        self._settle_posture_task.set_target(self._configuration.q)
         target = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), position)
         self._frame_task.set_target(target)
-        tasks, limits = [self._frame_task, self._posture_task], self._limits[:1]
+        tasks, limits = [self._frame_task, self._settle_posture_task], self._limits[:1]
         for _ in range(max_iterations):
             velocity = mink.solve_ik(self._configuration, tasks, SETTLE_DT, "daqp", 1e-3, limits=limits)
             self._configuration.integrate_inplace(velocity, SETTLE_DT)

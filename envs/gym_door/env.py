@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium import spaces
 
 from gym_door import constants as c
-from gym_door import scene, sensing
+from gym_door import scene, sensing, start_pose
 from gym_door import variations as v
 from gym_door.controller import WORKSPACE_HIGH, WORKSPACE_LOW, ArmController, gripper_ctrl
 from gym_door.privileged import PrivilegedState, read_privileged_state
@@ -18,6 +18,7 @@ from gym_door.rotations import rot6d_to_matrix
 
 OBS_TYPES = ("full", "clouds", "state")
 CLOUD_BOUND = 5.0  # [m] every rendered geom is closer than this to the base
+START_POSE_DRAWS = 50  # draws of a reachable start pose at reset before giving up
 GRASP_OFFSET_RANGE = 0.02  # [m] the grasp point is drawn uniformly within +-this along the bar, per episode
 
 
@@ -59,6 +60,10 @@ class DoorEnv(gym.Env):
         camera_xyz, camera_lookat: camera position and the point it looks at [m].
         robot: arm with the Robotiq 2F-85, a key of `gym_door.robots.ROBOTS`: "panda" or "ur5e".
         placement_noise: add the per-episode noise (+-2 cm, +-3 deg) to the placement.
+        start_xyz_noise, start_yaw_noise_deg: half-widths of a seeded random gripper start pose [m] (3,)
+            and [deg], 0 = the home pose (evaluation). The gripper starts where the home pose would be
+            relative to a door moved by up to these and turned about its handle (`gym_door.start_pose`);
+            the recorder's defaults cover every placement in the knob ranges.
         terminate_on_success: end the episode as soon as the door is open (see Reward).
         render_mode: "rgb_array".
     """
@@ -88,6 +93,8 @@ class DoorEnv(gym.Env):
         camera_lookat: tuple[float, float, float] = v.DEFAULT_CAMERA_LOOKAT,
         robot: str = "panda",
         placement_noise: bool = True,
+        start_xyz_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        start_yaw_noise_deg: float = 0.0,
         terminate_on_success: bool = True,
         render_mode: str | None = "rgb_array",
     ):
@@ -119,6 +126,9 @@ class DoorEnv(gym.Env):
         self._camera_xyz, self._camera_lookat = v.validate_camera(camera_xyz, camera_lookat)
         self.variation, self.obs_type, self.render_mode = variation, obs_type, render_mode
         self.placement_noise, self.obs_contact_label = placement_noise, obs_contact_label
+        self.start_xyz_noise, self.start_yaw_noise_deg = v.validate_start_noise(
+            start_xyz_noise, start_yaw_noise_deg
+        )
         self.terminate_on_success = terminate_on_success
         self.image_size = (observation_height, observation_width)
         self.render_size = (render_height, render_width)
@@ -177,13 +187,33 @@ class DoorEnv(gym.Env):
             xy, yaw = np.asarray(self.placement.door_xy), np.deg2rad(self.placement.door_yaw_deg)
         scene.place_door(self.model, xy, yaw)
         self.grasp_point_local = np.array([0.0, self.np_random.uniform(-1, 1) * GRASP_OFFSET_RANGE, 0.0])
-        self.data.qpos[self._arm_qpos] = self.arm.home_qpos
-        self.data.ctrl[self._arm_ctrl] = self.arm.home_qpos
+        home = np.asarray(self.arm.home_qpos, dtype=np.float64)
+        q_start = self._start_qpos(xy, home)
+        self.data.qpos[self._arm_qpos] = q_start
+        self.data.ctrl[self._arm_ctrl] = q_start
         self.data.ctrl[self._gripper_ctrl] = gripper_ctrl(c.GRIPPER_MAX_WIDTH)
         mujoco.mj_forward(self.model, self.data)
-        self.controller.reset(np.asarray(self.arm.home_qpos))
+        self.controller.reset(q_start, posture=home)
         self._is_success = False
         return self._observe(ik_clamped=False)
+
+    def _start_qpos(self, handle_xy: np.ndarray, home: np.ndarray) -> np.ndarray:
+        """Arm joints at reset: the home pose, or with start-pose noise a seeded pose around it."""
+        if not (self.start_xyz_noise.any() or self.start_yaw_noise_deg > 0):
+            return home  # draws nothing, so episodes without the knob keep their seeds' outcomes
+        self.controller.reset(home)
+        home_pose = self.controller.pose()
+        # Some poses of the range lie outside the arm's reach (far corners turned away): draw again.
+        for _ in range(START_POSE_DRAWS):
+            offset, yaw = start_pose.sample_start_offset(
+                self.np_random, self.start_xyz_noise, self.start_yaw_noise_deg
+            )
+            position, rotation = start_pose.start_pose(*home_pose, handle_xy, offset, yaw)
+            try:
+                return self.controller.settle(position, rotation, home)
+            except ValueError:
+                continue
+        raise RuntimeError(f"No reachable start pose in {START_POSE_DRAWS} draws: reduce the start noise.")
 
     def step(self, action: np.ndarray):
         action = self._check_action(action)

@@ -1,10 +1,11 @@
-"""From a rendered depth image to the observation's point clouds and the contact label (pure numpy/Open3D)."""
+"""From a rendered depth image to the observation's point clouds and the contact label (pure numpy)."""
 
+import fpsample
 import numpy as np
-import open3d as o3d
 
 from gym_door.constants import DEPTH_ENCODING_MAX
 
+FPS_TREE_HEIGHT = 5  # k-d tree height of the bucket FPS (buckets of 32 points; fastest for 2-8k points)
 CONTACT_RADIUS = 0.03  # [m] points this close to the grasp point are labelled 1
 # Scene-cloud crop in the base frame [m]: everything the robot and any placement of the door can occupy,
 # with the floor (z = 0) cut away.
@@ -42,11 +43,13 @@ def in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
 
 
 def farthest_point_sample(points: np.ndarray, num_points: int, rng: np.random.Generator) -> np.ndarray:
-    """Downsample to exactly `num_points` points with Open3D's farthest-point sampling.
+    """Downsample to exactly `num_points` points by farthest-point sampling.
 
-    FPS starts from the first point, so it is deterministic. With fewer input points than asked for, all
-    of them are kept and the rest are drawn again with replacement from `rng` (the env's generator).
-    With no input point at all the cloud is all zeros.
+    `fpsample`'s bucket-based FPS (QuickFPS, a k-d tree of buckets) picks a near-identical set at a
+    third of the cost of Open3D's exact FPS, which was half of a `clouds` env step. It starts from the
+    first point, so it is deterministic. With fewer input points than asked for, all of them are kept and
+    the rest are drawn again with replacement from `rng` (the env's generator). With no input point at all
+    the cloud is all zeros.
 
     Returns:
         (num_points, 3) float32.
@@ -56,8 +59,8 @@ def farthest_point_sample(points: np.ndarray, num_points: int, rng: np.random.Ge
     if len(points) <= num_points:
         extra = rng.integers(0, len(points), size=num_points - len(points))
         return np.concatenate([points, points[extra]]).astype(np.float32)
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    return np.asarray(cloud.farthest_point_down_sample(num_points).points, dtype=np.float32)
+    index = fpsample.bucket_fps_kdline_sampling(points, num_points, h=FPS_TREE_HEIGHT, start_idx=0)
+    return points[index].astype(np.float32)
 
 
 def contact_label(points: np.ndarray, grasp_point: np.ndarray, radius: float = CONTACT_RADIUS) -> np.ndarray:

@@ -18,6 +18,13 @@ DOOR_SCALE_RANGE = (0.8, 1.2)
 CAMERA_XYZ_RANGE = ((-1.5, 2.5), (-2.0, 2.0), (0.2, 2.5))  # [m] per axis
 CAMERA_LOOKAT_RANGE = ((-0.5, 1.5), (-1.0, 1.0), (0.0, 1.5))  # [m] per axis
 FPS_RANGE = (10, 20)  # [Hz]
+# Gripper start-pose noise (`gym_door.start_pose`): most allowed half-widths of the offset [m] and the yaw.
+START_XYZ_NOISE_MAX = (0.15, 0.35, 0.12)  # [m] per axis
+START_YAW_NOISE_DEG_MAX = 40.0  # [deg]
+# What covers every door placement in the knob ranges (the recorder's default): the ranges' half-widths
+# about the training placement plus the placement noise; z covers the handle height over DOOR_SCALE_RANGE.
+COVERING_START_XYZ_NOISE = (0.12, 0.32, 0.10)  # [m]
+COVERING_START_YAW_NOISE_DEG = 35.0  # [deg]
 
 # Per-episode placement noise, drawn uniformly from +-these bounds with the env's generator.
 XY_NOISE = 0.02  # [m] per axis
@@ -113,3 +120,12 @@ def sample_placement(nominal: DoorPlacement, rng: np.random.Generator) -> tuple[
     xy = np.asarray(nominal.door_xy) + rng.uniform(-XY_NOISE, XY_NOISE, size=2)
     yaw = np.deg2rad(nominal.door_yaw_deg + rng.uniform(-YAW_NOISE_DEG, YAW_NOISE_DEG))
     return xy, float(yaw)
+
+
+def validate_start_noise(
+    xyz_noise: tuple[float, float, float], yaw_noise_deg: float
+) -> tuple[np.ndarray, float]:
+    """Check the start-pose noise half-widths: offset [m] per axis and yaw [deg] (0 = the home pose)."""
+    xyz = _check_vector("start_xyz_noise", xyz_noise, tuple((0.0, hi) for hi in START_XYZ_NOISE_MAX))
+    yaw = _check_range("start_yaw_noise_deg", yaw_noise_deg, (0.0, START_YAW_NOISE_DEG_MAX))
+    return xyz, yaw

@@ -1,0 +1,90 @@
+"""Render-only level of detail: decimated copies of an arm's visual meshes.
+
+The Menagerie arms are drawn with ~200k triangles, which is most of a colour render on the CPU's software
+rasteriser (llvmpipe). At the camera's 128-384 px a tenth of the triangles looks the same, so every mesh
+that a visual geom (contype = conaffinity = 0) draws is replaced by a quadric-decimated copy
+(Open3D). The physics is untouched: collision meshes keep their detail, and so do visual geoms of bodies
+whose inertia MuJoCo computes from their geoms (a few gripper bodies). A mesh shared by a decimated and
+a kept geom gets a separate decimated twin.
+"""
+
+import functools
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import open3d as o3d
+
+# Triangles kept per visual mesh, as a fraction (never fewer than MIN_FACES).
+DEFAULT_FRACTION = 0.1
+MIN_FACES = 64
+
+
+@functools.cache
+def decimated_mesh(path: Path, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) and faces (F, 3) of the mesh file at `path` with `fraction` of its triangles.
+
+    Cached per process: the recorder builds a new env per episode, and decimation takes ~1 s per arm.
+    """
+    mesh = o3d.io.read_triangle_mesh(str(path))
+    mesh.remove_duplicated_vertices()
+    target = max(int(len(mesh.triangles) * fraction), MIN_FACES)
+    if target < len(mesh.triangles):
+        mesh = mesh.simplify_quadric_decimation(target)
+    return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.triangles, dtype=np.int32)
+
+
+def _mesh_name(mesh: mujoco.MjsMesh) -> str:
+    # MuJoCo names an unnamed mesh after its file's stem when it compiles.
+    return mesh.name or Path(mesh.file).stem
+
+
+def _is_visual(geom: mujoco.MjsGeom) -> bool:
+    return geom.contype == 0 and geom.conaffinity == 0
+
+
+def decimate_visual_meshes(spec: mujoco.MjSpec, fraction: float = DEFAULT_FRACTION) -> int:
+    """Point every visual mesh geom of `spec` at a decimated copy of its mesh, in place.
+
+    Call it on a spec loaded from a file, before attaching it to another (mesh files are found relative
+    to the spec's own model file and `meshdir`).
+
+    Args:
+        spec: an arm's MjSpec.
+        fraction: triangles kept per mesh, in (0, 1].
+
+    Returns:
+        The number of meshes decimated.
+    """
+    if not 0.0 < fraction <= 1.0:
+        raise ValueError(f"fraction={fraction} must be in (0, 1].")
+    assets_dir = Path(spec.modelfiledir) / spec.meshdir
+    # Geoms that only draw: visual, in a body with its own inertia (so no geom's mass counts).
+    mesh_geoms = [
+        (geom, body.explicitinertial and _is_visual(geom))
+        for body in spec.bodies
+        for geom in body.geoms
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH
+    ]
+    visual = {g.meshname for g, draws_only in mesh_geoms if draws_only}
+    collision = {g.meshname for g, draws_only in mesh_geoms if not draws_only}
+    decimated = 0
+    for mesh in list(spec.meshes):
+        name = _mesh_name(mesh)
+        path = (assets_dir / mesh.file).resolve()
+        # A mesh of a sub-model attached before this call has its file elsewhere: it keeps its detail.
+        if name not in visual or not mesh.file or not path.is_file():
+            continue
+        vertices, faces = decimated_mesh(path, fraction)
+        if name in collision:
+            twin = spec.add_mesh(name=f"{name}_lod", scale=mesh.scale, inertia=mesh.inertia)
+            for geom, draws_only in mesh_geoms:
+                if geom.meshname == name and draws_only:
+                    geom.meshname = twin.name
+            mesh = twin
+        else:
+            mesh.name, mesh.file = name, ""
+        mesh.uservert = vertices.ravel().tolist()
+        mesh.userface = faces.ravel().tolist()
+        decimated += 1
+    return decimated

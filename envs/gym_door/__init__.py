@@ -1,4 +1,4 @@
-"""MuJoCo door-opening environment: a Franka Panda pulls a hinged door open by its handle."""
+"""MuJoCo door-opening environment: a Franka Panda or a UR5e pulls a hinged door open by its handle."""
 
 from gymnasium.envs.registration import register
 

@@ -26,7 +26,8 @@ def grasp_rotation_in_door() -> np.ndarray:
     """Gripper orientation (3, 3) in the door frame: pointing down at the bar, fingers closing along door X.
 
     Columns are the gripper's axes: x along -Y (the bar), y the finger axis (sign chosen to match the
-    reset pose, keeping joint 7 mid-range), z the approach axis tilted by `TILT` towards the panel.
+    home pose, the same on every arm; it keeps the Panda's joint 7 mid-range), z the approach axis tilted
+    by `TILT` towards the panel. The same rule works for the UR5e unchanged (`benchmarks/bench_env.py`).
     """
     cos, sin = np.cos(TILT), np.sin(TILT)
     return np.array([[0.0, -cos, -sin], [-1.0, 0.0, 0.0], [0.0, sin, -cos]])

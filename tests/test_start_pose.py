@@ -17,7 +17,9 @@ angles = st.floats(-np.pi, np.pi, allow_nan=False)
 HOME_ROTATION = np.diag([1.0, -1.0, -1.0])  # pointing down
 
 
-@given(st.tuples(finite, finite, finite), st.tuples(finite, finite), st.tuples(finite, finite, finite), angles)
+@given(
+    st.tuples(finite, finite, finite), st.tuples(finite, finite), st.tuples(finite, finite, finite), angles
+)
 def test_start_pose_is_home_relative_to_a_moved_and_turned_door(home, pivot, offset, yaw):
     """The start pose relative to the door equals home relative to the door moved by -offset, turned by -yaw."""
     home, pivot, offset = np.array(home), np.array(pivot), np.array(offset)

@@ -1,0 +1,96 @@
+"""`lerobot-door-sweep`: the grid's cells (fast) and the `tiny` grid end to end on a tiny benchmark (slow)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from gym_door import variations as v
+from lerobot_objectcentric import benchmark, sweep
+from lerobot_objectcentric.benchmark_config import BenchmarkConfig
+from lerobot_objectcentric.benchmark_jobs import COMMAND_LOG, EVAL_INFO
+from lerobot_objectcentric.sweep import GRIDS, SweepConfig, camera_arc_position
+
+
+@pytest.mark.parametrize("grid", sorted(GRIDS))
+def test_every_cell_is_inside_the_knob_ranges_and_named_uniquely(grid):
+    cfg = SweepConfig(grid=grid)
+    all_cells = sweep.cells(cfg)
+    g = GRIDS[grid]
+    assert len(all_cells["placement"]) == len(g.x) * len(g.y) * len(g.yaw)
+    for axis_cells in all_cells.values():
+        assert len({c.name for c in axis_cells}) == len(axis_cells)
+    for cell in all_cells["placement"]:
+        v.resolve_placement(1, (cell.coords["x"], cell.coords["y"]), cell.coords["yaw_deg"])
+    for cell in all_cells["door_scale"]:
+        v.validate_door_scale(cell.coords["door_scale"])
+
+
+@pytest.mark.parametrize("angle", [-40.0, -15.0, 0.0, 25.0, 40.0])
+def test_camera_arc_keeps_height_and_distance_to_the_look_at_point(angle):
+    xyz = camera_arc_position(angle)
+    lookat, default = np.array(v.DEFAULT_CAMERA_LOOKAT), np.array(v.DEFAULT_CAMERA_XYZ)
+    assert xyz[2] == pytest.approx(default[2])
+    assert np.linalg.norm(xyz - lookat) == pytest.approx(np.linalg.norm(default - lookat))
+    v.validate_camera(xyz, lookat)
+    if angle == 0.0:
+        np.testing.assert_allclose(xyz, default)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"grid": "huge"}, "grid must be one of"),
+        ({"policies": ["nope"]}, "policies must be"),
+        ({"axes": ["door_colour"]}, "axes must be"),
+        ({"episodes": 0}, "episodes must be"),
+    ],
+)
+def test_config_raises_error_naming_bad_value(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        SweepConfig(**kwargs)
+
+
+def test_plan_evaluates_every_cell_of_every_method_with_its_env_flags(tmp_path):
+    cfg = SweepConfig(benchmark_dir=str(tmp_path), policies=["objectcentric_act", "act"])
+    jobs = sweep.plan(cfg)
+    assert len(jobs) == 2 * sum(len(c) for c in sweep.cells(cfg).values())
+    assert len({j.name for j in jobs}) == len(jobs)
+
+
+@pytest.mark.slow
+def test_tiny_sweep_writes_maps_that_hold_the_evaluations_and_resumes(tmp_path):
+    bench = tmp_path / "bench"
+    benchmark.run(
+        BenchmarkConfig(
+            preset="tiny",
+            output_dir=str(bench),
+            policies=["objectcentric_act"],
+            variations=[1],
+            measure_speed=False,
+        )
+    )
+    cfg = SweepConfig(benchmark_dir=str(bench), preset="tiny", grid="tiny", policies=["objectcentric_act"])
+    results = sweep.run(cfg)
+    out = cfg.out
+    for name in ("sweep.json", "placement_map_objectcentric_act.png", "door_scale.png", "camera_arc.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert json.loads((out / "sweep.json").read_text()) == json.loads(json.dumps(results))
+    assert results["missing"] == []
+    for axis, rows in results["methods"]["objectcentric_act"].items():
+        assert len(rows) == 1
+        info = json.loads(
+            (out / "eval" / "objectcentric_act" / "seed0" / axis / rows[0]["cell"] / EVAL_INFO).read_text()
+        )
+        assert rows[0]["pc_success"] == info["overall"]["pc_success"] and info["overall"]["n_episodes"] == 1
+    commands = (out / COMMAND_LOG).read_text().splitlines()
+    assert len(commands) == 3
+    assert any("--env.door_xy=[0.55,0.1]" in json.loads(c)["command"] for c in commands)
+
+    # A second run reuses every cell; a missing cell is the only one evaluated again.
+    sweep.run(cfg)
+    assert len((out / COMMAND_LOG).read_text().splitlines()) == 3
+    (out / "eval" / "objectcentric_act" / "seed0" / "door_scale" / "scale+0.9" / EVAL_INFO).unlink()
+    sweep.run(cfg)
+    ran = [json.loads(c) for c in (out / COMMAND_LOG).read_text().splitlines()]
+    assert len(ran) == 4 and "--env.door_scale=0.9" in ran[-1]["command"]

@@ -1,9 +1,9 @@
 """Registered LeRobot processor steps of the object-centric policy: point-cloud resampling, door pose.
 
-Both run in the policy pre-processor before the normaliser (the door's bounding box needs the cloud in
-metres, not standardised per axis). The contact point and the contact-frame transform of state and action
-live in the policy: at inference p* comes from the policy's own segmentation network, and the inverse
-transform must use the frame of the observation each queued chunk was predicted from.
+The point-cloud step runs in the policy pre-processor before the normaliser. The door rotation, the contact
+point and the contact-frame transform of state and action live in the policy: at inference p* comes from
+the policy's own segmentation network, the inverse transform must use the frame of the observation each
+queued chunk was predicted from, and R is only needed when a chunk is predicted.
 """
 
 from dataclasses import dataclass, field
@@ -106,7 +106,9 @@ class DoorPoseProcessorStep(ObservationProcessorStep):
     """Estimates the door rotation of section 3.3 from the door cloud.
 
     Writes `observation.door_rotation` (B, 3, 3), the world-to-door rotation `R = R_door^T`
-    (`geometry.door_rotation_from_points`), float32 on the cloud's device.
+    (`geometry.door_rotation_from_points`), float32 on the cloud's device. The objectcentric_act
+    pre-processor no longer includes it (the policy fits R when it predicts a chunk, not on every control
+    step); it stays registered so that checkpoints saved with it load.
 
     Attributes:
         enabled: False writes the identity (ablation `use_object_frame=false`: the base frame).

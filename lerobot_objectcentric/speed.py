@@ -3,12 +3,12 @@
 Each policy is loaded as `lerobot-eval` loads it (`make_policy`, `make_pre_post_processors` from the
 checkpoint, the env's processors) and fed real `gym_door` observations through the same chain as
 LeRobot's rollout: `preprocess_observation` -> env preprocessor -> policy preprocessor (point-cloud step,
-door pose, contact frame, normalisation) -> `select_action` -> postprocessor (back to the base frame) ->
-numpy action. Timed per call, after warm-up, as medians over repeats:
+normalisation, ...) -> `select_action` -> postprocessor -> numpy action. Timed per call, after warm-up, as medians over repeats:
 
 - `chunk_ms`: a call that predicts a new chunk (the queue was just reset): segmentation, encoder, decoder,
   transforms, everything the policy runs to produce `n_action_steps` actions.
-- `step_ms`: a call served from the queued chunk (the processors still run on every observation).
+- `step_ms`: a call served from the queued chunk (the processors still run on every observation, the
+  policy only pops its queue).
 - `control_steps_per_s` = n_action_steps / (chunk_ms + (n_action_steps - 1) step_ms): the control rate
   the policy sustains when its chunk is executed as `lerobot-eval` executes it.
 

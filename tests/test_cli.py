@@ -154,7 +154,7 @@ def test_train_resume_finetune_and_eval_objectcentric_act(door_dataset, tmp_path
     steps = json.loads((checkpoint.parent / "training_state" / "training_step.json").read_text())["step"]
     assert steps == 2
     preprocessor = (checkpoint / "policy_preprocessor.json").read_text()
-    assert "objectcentric_point_cloud" in preprocessor and "objectcentric_door_pose" in preprocessor
+    assert "objectcentric_point_cloud" in preprocessor
 
     # Resume: continue the same run to 4 steps.
     run_cli(

@@ -66,7 +66,7 @@ POLICY_ARGS = {
 POLICY_TYPES = ("objectcentric_act", "dp3")
 # The plugin's own processor steps each policy's pre-processor must carry (registry names).
 PLUGIN_STEPS = {
-    "objectcentric_act": {"objectcentric_point_cloud", "objectcentric_door_pose"},
+    "objectcentric_act": {"objectcentric_point_cloud"},
     "dp3": {"dp3_point_cloud"},
 }
 FRAME_KEYS = (

@@ -11,17 +11,19 @@ from lerobot.processor.converters import policy_action_to_transition, transition
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 import lerobot_objectcentric  # noqa: F401  (registers the policy and the processor steps)
-from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_DOOR_ROTATION, OBS_POINT_CLOUD
-from lerobot_objectcentric.geometry import matrix_to_rot6d, rot6d_to_matrix
+from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
+from lerobot_objectcentric.geometry import door_rotations, matrix_to_rot6d, rot6d_to_matrix
 from lerobot_objectcentric.policies.objectcentric_act import (
     ObjectCentricACTConfig,
     ObjectCentricACTPolicy,
     make_objectcentric_act_pre_post_processors,
 )
+from lerobot_objectcentric.policies.objectcentric_act import modeling_objectcentric_act as modeling
 from lerobot_objectcentric.policies.objectcentric_act.modeling_objectcentric_act import (
     contact_point_from_labels,
     contact_point_from_scores,
 )
+from lerobot_objectcentric.processors import DoorPoseProcessorStep, PointCloudProcessorStep
 
 NUM_POINTS = 256
 CHUNK = 8
@@ -202,9 +204,53 @@ def test_queued_actions_keep_the_frame_of_their_chunk():
     actions = [policy.select_action(first)[0]]
     for step in range(1, CHUNK):
         turned = preprocessor(observation(door_scene(generator, 0.1 * step, torch.tensor([0.6, 0.0, 0.5]))))
-        assert not torch.allclose(turned[OBS_DOOR_ROTATION], first[OBS_DOOR_ROTATION])
+        assert not torch.allclose(policy.door_rotation(turned), policy.door_rotation(first))
         actions.append(policy.select_action(turned)[0])
     torch.testing.assert_close(torch.stack(actions), expected)
+
+
+def test_queued_steps_fit_no_door_and_give_the_actions_of_the_old_pipeline(monkeypatch):
+    """The door is fitted only when a chunk is predicted; the actions of every step, queued or not, are
+    exactly those of the pre-processor that fitted it on every step (`objectcentric_door_pose`, as in
+    checkpoints saved before), and those of the chunk predicted from the observation that started them."""
+    generator = torch.Generator().manual_seed(0)
+    # The door turns while it opens: every step sees a different cloud.
+    scenes = [observation(door_scene(generator, 0.05 * i, torch.tensor([0.6, 0.0, 0.5]))) for i in range(20)]
+    policy, preprocessor, _ = make_policy(n_action_steps=CHUNK)
+    fits = []
+    monkeypatch.setattr(modeling, "door_rotations", lambda points: fits.append(1) or door_rotations(points))
+    actions = [policy.select_action(preprocessor(dict(scene))) for scene in scenes]
+    assert len(fits) == math.ceil(len(scenes) / CHUNK)
+    monkeypatch.undo()
+
+    old_policy, _, _ = make_policy(n_action_steps=CHUNK)
+    steps = list(preprocessor.steps)
+    after = next(i for i, step in enumerate(steps) if isinstance(step, PointCloudProcessorStep)) + 1
+    old_preprocessor = PolicyProcessorPipeline(
+        steps=[*steps[:after], DoorPoseProcessorStep(), *steps[after:]]
+    )
+    for step, scene in enumerate(scenes):
+        assert torch.equal(old_policy.select_action(old_preprocessor(dict(scene))), actions[step])
+        start = step - step % CHUNK
+        chunk = policy.predict_action_chunk(preprocessor(dict(scenes[start])))
+        assert torch.equal(chunk[:, step - start], actions[step])
+
+
+def test_bfloat16_inference_is_close_to_float32_and_follows_weight_updates():
+    policy, preprocessor, _ = make_policy(contact_source="oracle")
+    bfloat16, _, _ = make_policy(contact_source="oracle", inference_dtype="bfloat16")
+    obs = preprocessor(observation(door_scene(torch.Generator(), 0.0, torch.tensor([0.6, 0.0, 0.5]))))
+    chunk = bfloat16.predict_action_chunk(obs)
+    assert chunk.dtype == torch.float32
+    torch.testing.assert_close(chunk, policy.predict_action_chunk(obs), atol=0.05, rtol=0)
+    torch.testing.assert_close(bfloat16.contact_scores(obs), policy.contact_scores(obs), atol=0.05, rtol=0)
+    assert bfloat16._bfloat16_weights() is bfloat16._bfloat16_weights()  # cast once
+    with torch.no_grad():
+        for p in (policy.model.action_head.bias, bfloat16.model.action_head.bias):
+            p.add_(1.0)  # as an optimiser step does: the cached bfloat16 weights must follow
+    torch.testing.assert_close(
+        bfloat16.predict_action_chunk(obs), policy.predict_action_chunk(obs), atol=0.05, rtol=0
+    )
 
 
 @pytest.mark.parametrize(
@@ -237,14 +283,10 @@ def test_predicted_chunk_moves_with_the_scene(overrides):
 def test_base_frame_ablation_ignores_the_door_frame():
     policy, preprocessor, _ = make_policy(use_object_frame=False)
     batch = preprocessor(make_batch())
-    torch.testing.assert_close(batch[OBS_DOOR_ROTATION], torch.eye(3).expand(4, 3, 3))
+    torch.testing.assert_close(policy.door_rotation(batch), torch.eye(3).expand(4, 3, 3))
     loss, _ = policy.forward(batch)
     loss.backward()
     assert all(p.grad is not None for p in policy.parameters())
-    obs = preprocessor(observation(door_scene(torch.Generator(), 0.0, torch.tensor([0.6, 0.0, 0.5]))))
-    chunk = policy.predict_action_chunk(obs)
-    obs[OBS_DOOR_ROTATION] = rot_z(1.0)[None]
-    torch.testing.assert_close(policy.predict_action_chunk(obs), chunk)
 
 
 def test_temporal_ensembling_predicts_every_step():
@@ -364,12 +406,9 @@ def test_nan_points_are_rejected_by_the_preprocessor():
         preprocessor(obs)
 
 
-def test_missing_frame_and_labels_are_clear_errors():
+def test_missing_labels_are_a_clear_error():
     policy, preprocessor, _ = make_policy(contact_source="oracle")
     obs = preprocessor(observation(door_scene(torch.Generator(), 0.0, torch.tensor([0.6, 0.0, 0.5]))))
     without_labels = {k: v for k, v in obs.items() if k != OBS_CONTACT_LABEL}
     with pytest.raises(ValueError, match=r"observation\.contact_label"):
         policy.predict_action_chunk(without_labels)
-    without_rotation = {k: v for k, v in obs.items() if k != OBS_DOOR_ROTATION}
-    with pytest.raises(ValueError, match=r"observation\.door_rotation"):
-        policy.predict_action_chunk(without_rotation)

@@ -83,3 +83,19 @@ def test_bad_shapes_are_rejected():
         PointNetSegmentation(**SMALL)(torch.randn(2, 50, 4))
     with pytest.raises(ValueError, match="widths"):
         PointNetSegmentation(widths=(16, 32))
+
+
+def test_head_computes_the_global_term_once_as_the_concatenated_head_would():
+    """The head's first layer is applied to [local, global] split in two (the global term once per cloud):
+    the same function as the head on the N concatenated copies."""
+    torch.manual_seed(0)
+    net = PointNetSegmentation(widths=(16, 32, 64, 128), head_widths=(64, 32, 16))
+    points = torch.randn(2, 100, 3)
+    x = net.normalize_to_unit_sphere(points)
+    x = torch.bmm(x, net.input_tnet(x))
+    local = net.local_layer(x)
+    local = torch.bmm(local, net.feature_tnet(local))
+    global_feature = net.global_layers(local).amax(dim=1, keepdim=True)
+    per_point = torch.cat([local, global_feature.expand(-1, points.shape[1], -1)], dim=-1)
+    expected = torch.log_softmax(net.head(per_point), dim=-1)
+    torch.testing.assert_close(net(points)[0], expected, atol=1e-5, rtol=0)

@@ -121,8 +121,16 @@ class PointNetSegmentation(nn.Module):
         feature_transform = self.feature_tnet(local)  # (B, C0, C0)
         local = torch.bmm(local, feature_transform)
         global_feature = torch.amax(self.global_layers(local), dim=1, keepdim=True)  # (B, 1, C_last)
-        per_point = torch.cat([local, global_feature.expand(-1, local.shape[1], -1)], dim=-1)
-        logits = self.head(per_point)  # (B, N, num_classes)
+        # The head's first layer on [local, global] is W_local local + W_global global + b: the global term is
+        # the same for every point, so it is computed once per cloud instead of on N concatenated copies
+        # (with the paper's widths that was 40% of the network's multiply-adds).
+        mlp, output = self.head
+        first = mlp[0]
+        local_width = local.shape[-1]
+        hidden = F.linear(local, first.weight[:, :local_width]) + F.linear(
+            global_feature, first.weight[:, local_width:], first.bias
+        )  # (B, N, head_widths[0])
+        logits = output(mlp[1:](hidden))  # (B, N, num_classes)
         return F.log_softmax(logits, dim=-1), feature_transform
 
 

@@ -11,6 +11,7 @@ from lerobot_objectcentric.constants import OBS_POINT_CLOUD
 POSE_DIM = 10  # [x, y, z, rot6d (6), gripper width]
 CONTACT_SOURCES = ("predicted", "oracle")
 CONTACT_POINT_MODES = ("argmax", "topk_mean")
+INFERENCE_DTYPES = ("float32", "bfloat16")
 
 
 @PreTrainedConfig.register_subclass("objectcentric_act")
@@ -63,6 +64,10 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         n_decoder_layers, latent_dim, n_vae_encoder_layers, dropout, kl_weight, temporal_ensemble_coeff:
             As in LeRobot's `ACTConfig` (same names: `ACTEncoder`/`ACTDecoder` read them from this config).
             `kl_weight` is the paper's beta.
+        inference_dtype: Precision of the networks when predicting a chunk: "float32", or "bfloat16" (the
+            PointNet, DP3 encoder and transformer under `torch.autocast`; the door fit, p* and the frame
+            transforms stay float32). On CPUs with AMX / AVX-512 bf16 it is several times faster; measure the
+            success rate before relying on it. Training always runs in float32.
         lambda_position, lambda_rotation, lambda_width: lambda_p, lambda_r, lambda_w of algorithm 3.1. The paper
             balances the three MSE terms "at one tenth of training"; without a finished run to read that off,
             the defaults are ~1 / variance of each component in the contact frame on recorded door
@@ -133,6 +138,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     # Inference.
     # None = open-loop chunks (algorithm 3.2). ACT's value when ensembling is 0.01 (needs n_action_steps=1).
     temporal_ensemble_coeff: float | None = None
+    inference_dtype: str = "float32"
 
     # Training and loss computation.
     dropout: float = 0.1
@@ -165,6 +171,10 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         if self.contact_source not in CONTACT_SOURCES:
             raise ValueError(
                 f"`contact_source` must be one of {CONTACT_SOURCES}, got {self.contact_source!r}."
+            )
+        if self.inference_dtype not in INFERENCE_DTYPES:
+            raise ValueError(
+                f"`inference_dtype` must be one of {INFERENCE_DTYPES}, got {self.inference_dtype!r}."
             )
         if self.contact_point_mode not in CONTACT_POINT_MODES:
             raise ValueError(

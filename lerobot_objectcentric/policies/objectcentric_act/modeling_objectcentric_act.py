@@ -1,8 +1,8 @@
 """Object-centric ACT policy (paper sections 3.1-3.3, algorithms 3.1 and 3.2).
 
 A PointNet segments the door cloud into contact / non-contact points; the contact point p* and the door
-rotation R (world-to-door, from the pre-processor's bounding-box step) define the contact frame A_t. State and
-action chunks are expressed in A_t, the cloud is normalised by R about its centroid and encoded by a DP3
+rotation R (world-to-door, fitted on the door cloud when a chunk is predicted) define the contact frame A_t.
+State and action chunks are expressed in A_t, the cloud is normalised by R about its centroid and encoded by a DP3
 encoder, and an ACT-style CVAE predicts a chunk of k poses in A_t that goes back to the base frame with the
 (R, p*) of the observation it was predicted from.
 
@@ -13,6 +13,7 @@ current frame would be the wrong one for older actions).
 
 from collections import deque
 from itertools import chain
+from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -25,9 +26,15 @@ from lerobot.policies.act.modeling_act import (
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor, nn
+from torch.func import functional_call
 
-from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_DOOR_ROTATION, OBS_POINT_CLOUD
-from lerobot_objectcentric.geometry import normalize_cloud, pose_from_contact_frame, pose_to_contact_frame
+from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
+from lerobot_objectcentric.geometry import (
+    door_rotations,
+    normalize_cloud,
+    pose_from_contact_frame,
+    pose_to_contact_frame,
+)
 from lerobot_objectcentric.hub_safety import VerifiedHubLoadMixin
 from lerobot_objectcentric.model_card import ObjectCentricModelCardMixin
 from lerobot_objectcentric.models.dp3_encoder import DP3Encoder
@@ -57,6 +64,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         config.validate_features()
         self.config = config
         self.model = ObjectCentricACT(config)
+        self._bfloat16_cache: tuple[tuple, dict[str, Tensor]] | None = None  # see `_bfloat16_weights`
         if config.temporal_ensemble_coeff is not None:
             self.temporal_ensembler = ACTTemporalEnsembler(config.temporal_ensemble_coeff, config.chunk_size)
         self.reset()
@@ -86,7 +94,6 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         Queued actions were converted to the base frame with the frame of the observation they were predicted
         from (algorithm 3.2, lines 10-11), so later observations do not change them.
         """
-        self.eval()
         if self.config.temporal_ensemble_coeff is not None:
             return self.temporal_ensembler.update(self.predict_action_chunk(batch))
         if len(self._action_queue) == 0:
@@ -100,32 +107,78 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         """Predict a chunk of base-frame actions (B, chunk_size, 10) with z = 0 (algorithm 3.2, lines 5-10)."""
         self.eval()
         points = batch[OBS_POINT_CLOUD]
-        rotation = self._rotation(batch)
+        rotation = self.door_rotation(batch)
+        normalized = normalize_cloud(points, rotation)
         if self.config.use_object_frame:
-            contact_point = self.predict_contact_point(batch)
+            contact_point = self._contact_point(batch, normalized)
         else:
             contact_point = points.new_zeros(points.shape[0], 3)
         state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
-        actions = self.model(state, self._encoder_cloud(points, rotation))[0]
+        actions = self._infer("", state, self._encoder_cloud(points, normalized))[0].float()
         return pose_from_contact_frame(actions, rotation, contact_point)
 
     @torch.no_grad()
     def predict_contact_point(self, batch: dict[str, Tensor]) -> Tensor:
         """Contact point p* (B, 3) in the base frame at inference: from labels with `contact_source="oracle"`,
         else from the PointNet's scores by `contact_point_mode` (algorithm 3.2, line 6)."""
-        points = batch[OBS_POINT_CLOUD]
-        if self.config.contact_source == "oracle":
-            return contact_point_from_labels(points, _contact_labels(batch))
-        return contact_point_from_scores(
-            points, self.contact_scores(batch), self.config.contact_point_mode, self.config.contact_topk
-        )
+        self.eval()
+        return self._contact_point(batch, normalize_cloud(batch[OBS_POINT_CLOUD], self.door_rotation(batch)))
 
     @torch.no_grad()
     def contact_scores(self, batch: dict[str, Tensor]) -> Tensor:
         """Per-point contact log-probabilities (B, N) of the PointNet on the door-normalised cloud."""
         self.eval()
-        log_probs, _ = self.model.segmentation(normalize_cloud(batch[OBS_POINT_CLOUD], self._rotation(batch)))
-        return log_probs[..., 1]
+        return self._contact_scores(normalize_cloud(batch[OBS_POINT_CLOUD], self.door_rotation(batch)))
+
+    def door_rotation(self, batch: dict[str, Tensor]) -> Tensor:
+        """World-to-door rotation R (B, 3, 3) fitted on the batch's door cloud (`geometry.door_rotations`);
+        the identity for the base-frame ablation.
+
+        Fitted here, when a chunk is predicted, and not in the pre-processor: the fit costs about 1 ms per
+        cloud, and the pre-processor runs on every control step, also those served from the action queue.
+        """
+        points = batch[OBS_POINT_CLOUD]
+        if not self.config.use_object_frame:
+            return torch.eye(3, dtype=points.dtype, device=points.device).expand(points.shape[0], 3, 3)
+        return door_rotations(points).to(points.dtype)
+
+    def _infer(self, name: str, *args: Tensor) -> Any:
+        """Call the network `self.model.<name>` (`""` = the CVAE) at `inference_dtype`.
+
+        bfloat16 runs it under autocast with bfloat16 copies of the weight matrices made once
+        (`_bfloat16_weights`): autocast alone casts every weight again at every call, which cost a large
+        part of what bfloat16 saves on the paper preset.
+        """
+        module = self.model.get_submodule(name)
+        if self.config.inference_dtype == "float32":
+            return module(*args)
+        prefix = f"{name}." if name else ""
+        weights = {
+            k.removeprefix(prefix): w for k, w in self._bfloat16_weights().items() if k.startswith(prefix)
+        }
+        with torch.autocast(args[0].device.type, dtype=torch.bfloat16):
+            return functional_call(module, weights, args)
+
+    def _bfloat16_weights(self) -> dict[str, Tensor]:
+        """`self.model`'s parameters with the matrices in bfloat16, cast again when a parameter changed (an
+        optimiser step or `load_state_dict` moves its version counter, `.to()` its storage)."""
+        params = dict(self.model.named_parameters())
+        key = tuple((p._version, p.data_ptr()) for p in params.values())
+        if self._bfloat16_cache is None or self._bfloat16_cache[0] != key:
+            weights = {k: p.detach().to(torch.bfloat16) if p.ndim > 1 else p for k, p in params.items()}
+            self._bfloat16_cache = (key, weights)
+        return self._bfloat16_cache[1]
+
+    def _contact_scores(self, normalized: Tensor) -> Tensor:
+        return self._infer("segmentation", normalized)[0][..., 1].float()
+
+    def _contact_point(self, batch: dict[str, Tensor], normalized: Tensor) -> Tensor:
+        points = batch[OBS_POINT_CLOUD]
+        if self.config.contact_source == "oracle":
+            return contact_point_from_labels(points, _contact_labels(batch))
+        return contact_point_from_scores(
+            points, self._contact_scores(normalized), self.config.contact_point_mode, self.config.contact_topk
+        )
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """Training loss of algorithm 3.1: weighted pose MSE + beta KL in A_t, plus the segmentation loss.
@@ -136,8 +189,9 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         """
         points = batch[OBS_POINT_CLOUD]
         labels = _contact_labels(batch)
-        rotation = self._rotation(batch)
-        log_probs, feature_transform = self.model.segmentation(normalize_cloud(points, rotation))
+        rotation = self.door_rotation(batch)
+        normalized = normalize_cloud(points, rotation)
+        log_probs, feature_transform = self.model.segmentation(normalized)
         if self.config.use_object_frame:
             contact_point = contact_point_from_labels(points, labels)
         else:
@@ -148,7 +202,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         if is_pad is None:
             is_pad = torch.zeros(target.shape[:2], dtype=torch.bool, device=target.device)
         actions_hat, (mu, log_sigma_x2) = self.model(
-            state, self._encoder_cloud(points, rotation), target, is_pad
+            state, self._encoder_cloud(points, normalized), target, is_pad
         )
 
         reconstruction, loss_dict = self._reconstruction_loss(actions_hat, target, is_pad)
@@ -210,22 +264,10 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             weight = log_probs.new_tensor([1.0, self.config.contact_class_weight])
         return F.nll_loss(log_probs.reshape(-1, 2), target, weight=weight)
 
-    def _rotation(self, batch: dict[str, Tensor]) -> Tensor:
-        """World-to-door rotation R (B, 3, 3); the identity for the base-frame ablation."""
-        points = batch[OBS_POINT_CLOUD]
-        if not self.config.use_object_frame:
-            return torch.eye(3, dtype=points.dtype, device=points.device).expand(points.shape[0], 3, 3)
-        if OBS_DOOR_ROTATION not in batch:
-            raise ValueError(
-                f"'{OBS_DOOR_ROTATION}' is missing from the batch: it is written by the policy's pre-processor "
-                "(step 'objectcentric_door_pose'); run the batch through it first."
-            )
-        return batch[OBS_DOOR_ROTATION].to(points.dtype)
-
-    def _encoder_cloud(self, points: Tensor, rotation: Tensor) -> Tensor:
+    def _encoder_cloud(self, points: Tensor, normalized: Tensor) -> Tensor:
         """Cloud seen by the DP3 encoder: P' = R (P - centroid); the raw base-frame cloud in the ablation, so
         that the base-frame policy still sees where the door is."""
-        return normalize_cloud(points, rotation) if self.config.use_object_frame else points
+        return normalized if self.config.use_object_frame else points
 
 
 class ObjectCentricACT(nn.Module):

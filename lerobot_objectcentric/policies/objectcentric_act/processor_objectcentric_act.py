@@ -9,7 +9,7 @@ from lerobot.processor.factory import make_default_policy_processor_steps, make_
 from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentric_act import (
     ObjectCentricACTConfig,
 )
-from lerobot_objectcentric.processors import DoorPoseProcessorStep, PointCloudProcessorStep
+from lerobot_objectcentric.processors import PointCloudProcessorStep
 
 
 def make_objectcentric_act_pre_post_processors(
@@ -21,11 +21,12 @@ def make_objectcentric_act_pre_post_processors(
 ]:
     """Build the policy's processor pipelines.
 
-    Pre: rename -> batch dim -> point cloud (crop, resample to `num_points`, reject NaN/inf) -> door rotation
-    R (oriented bounding box, or the identity when `use_object_frame=False`) -> device -> normaliser.
-    Post: unnormaliser -> cpu. The cloud steps run on the CPU before the device step, and in metres before
-    the normaliser (the bounding box needs metric points). The contact point and the contact-frame
-    transforms, and their inverse, happen inside the policy (see `modeling_objectcentric_act`). The standard
+    Pre: rename -> batch dim -> point cloud (crop, resample to `num_points`, reject NaN/inf) -> device ->
+    normaliser. Post: unnormaliser -> cpu. The cloud step runs on the CPU before the device step. The door
+    rotation R, the contact point and the contact-frame transforms, and their inverse, happen inside the
+    policy when it predicts a chunk (see `modeling_objectcentric_act`), so a step served from the action
+    queue costs only these cheap steps. Checkpoints saved before that also hold `objectcentric_door_pose`,
+    which still loads and runs; the policy fits R itself either way. The standard
     steps keep their registry names, which `lerobot-eval` and resuming override by name.
 
     Args:
@@ -41,7 +42,6 @@ def make_objectcentric_act_pre_post_processors(
             steps.rename_observations,
             steps.add_batch_dim,
             PointCloudProcessorStep(num_points=config.num_points, crop_box=config.crop_box),
-            DoorPoseProcessorStep(enabled=config.use_object_frame),
             steps.to_device,
             steps.normalize,
         ],

@@ -28,6 +28,10 @@ install_system_libs() {
   ldconfig -p | grep -q 'libusb-1.0.so.0' || missing+=(libusb-1.0-0)  # Open3D fails to import without it
   ldconfig -p | grep -q 'libEGL.so.1' || missing+=(libegl1)           # MuJoCo offscreen rendering (MUJOCO_GL=egl)
   ldconfig -p | grep -q 'libGL.so.1' || missing+=(libgl1)
+  # torchcodec (LeRobot's video decoder) loads the system FFmpeg libraries, majors 4-8 (libavdevice 58-62);
+  # the distribution's `ffmpeg` package brings its own set (Debian 12: FFmpeg 5.1). Without them LeRobot
+  # prints a loading traceback on every dataset load and falls back to the slower PyAV.
+  ldconfig -p | grep -qE 'libavdevice\.so\.(58|59|60|61|62) ' || missing+=(ffmpeg)
   [ ${#missing[@]} -eq 0 ] && return 0
   echo "Installing system libraries: ${missing[*]}"
   local sudo=""

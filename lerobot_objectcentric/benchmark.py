@@ -10,10 +10,12 @@ numbers are those a user gets from the same commands. Finished work is reused; s
 `objectcentric_act`, one seed.
 
 Layout of `output_dir`: `dataset/` (LeRobotDataset), `train/<method>/seed<S>/` (lerobot-train output),
-`eval/<method>/seed<S>/variation<V>/eval_info.json`, `logs/`, `commands.jsonl`, `speed.json`,
+`eval/<method>/seed<S>/variation<V>/eval_info.json` (`eval/<method>/seed<S>/<robot>/variation<V>/` on the
+other `--eval_robots`), `logs/`, `commands.jsonl`, `speed.json`,
 `results.json`, `table.md`, `success.png`.
 """
 
+import itertools
 import json
 import logging
 import os
@@ -23,9 +25,11 @@ import draccus
 from lerobot_objectcentric import report
 from lerobot_objectcentric.benchmark_config import (
     METHODS,
+    TRAIN_ROBOT,
     BenchmarkConfig,
     DemoConfig,
     Method,
+    eval_name,
     training_budget,
 )
 from lerobot_objectcentric.benchmark_jobs import Job, eval_job, record_job, run_jobs, speed_job, train_job
@@ -46,16 +50,18 @@ def _train_args(cfg: BenchmarkConfig, method: Method, seed: int) -> list[str]:
     ]
 
 
-def _eval_args(cfg: BenchmarkConfig, method: Method, variation: int) -> list[str]:
+def _eval_args(cfg: BenchmarkConfig, method: Method, variation: int, robot: str = TRAIN_ROBOT) -> list[str]:
     settings = cfg.settings
     length = (
         []
         if settings.eval_episode_length is None
         else [f"--env.episode_length={settings.eval_episode_length}"]
     )
+    arm = [] if robot == TRAIN_ROBOT else [f"--env.robot={robot}"]  # the training arm's commands as before
     return [
         "--env.type=door",
         f"--env.variation={variation}",
+        *arm,
         f"--env.obs_type={method.obs_type}",
         *length,
         f"--eval.n_episodes={settings.eval_episodes}",
@@ -85,11 +91,11 @@ def plan(cfg: BenchmarkConfig) -> list[Job]:
                 train_job(name, f"train/{method.name}", train_dir, steps, _train_args(cfg, method, seed))
             )
             for evaluated in [m for m in methods if (m.trained_as or m.name) == method.name]:
-                for variation in cfg.variations:
-                    name = f"eval {evaluated.name} seed {seed} variation {variation}"
-                    eval_dir = cfg.eval_dir(evaluated, seed, variation)
-                    args = _eval_args(cfg, evaluated, variation)
-                    jobs.append(eval_job(name, f"eval/{evaluated.name}", eval_dir, train_dir, args))
+                for robot, variation in itertools.product(cfg.eval_robots, cfg.variations):
+                    name = f"eval {eval_name(evaluated.name, seed, variation, robot)}"
+                    eval_dir = cfg.eval_dir(evaluated, seed, variation, robot)
+                    args = _eval_args(cfg, evaluated, variation, robot)
+                    jobs.append(eval_job(name, f"eval/{evaluated.name}/{robot}", eval_dir, train_dir, args))
     if cfg.measure_speed:
         jobs.append(speed_job(cfg.out / "speed_spec.json", speed_spec(cfg, methods), cfg.out / "speed.json"))
     return jobs
@@ -120,7 +126,7 @@ def run(cfg: BenchmarkConfig) -> dict:
         env.setdefault("OMP_NUM_THREADS", str(cfg.settings.threads))
     this_run = [] if cfg.report_only else run_jobs(plan(cfg), cfg.out, env)
     results = report.write_results(cfg, this_run)
-    print(report.success_table(results))
+    print("\n\n".join([report.success_table(results), *report.transfer_sections(results)]))
     print(f"Results in {cfg.out.resolve()}")
     return results
 

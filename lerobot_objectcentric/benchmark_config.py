@@ -4,7 +4,11 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from gym_door.robots import ROBOTS
+
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+# The arm of the demonstrations (`lerobot-door-record`'s default): every method trains on it.
+TRAIN_ROBOT = "panda"
 
 
 @dataclass(frozen=True)
@@ -111,6 +115,9 @@ class BenchmarkConfig:
             objectcentric_act_oracle_contact.
         seeds: Training seeds; default the preset's.
         variations: Door variations to evaluate on.
+        eval_robots: Arms the checkpoints are evaluated with (`--env.robot`), e.g. `[panda,ur5e]`; every
+            method trains on Panda demonstrations only, so another arm measures cross-embodiment transfer
+            (same variations, seeds and episodes, no retraining). Must include panda (Table 4-1).
         device: Torch device; default the preset's.
         dataset_root: Use (or record into) this dataset instead of `<output_dir>/dataset`.
         config_dir: Folder of the `<policy>_<preset>.json` training configs.
@@ -126,6 +133,7 @@ class BenchmarkConfig:
     policies: list[str] = field(default_factory=lambda: list(METHODS))
     seeds: list[int] | None = None
     variations: list[int] = field(default_factory=lambda: [1, 2, 3, 4])
+    eval_robots: list[str] = field(default_factory=lambda: [TRAIN_ROBOT])
     device: str | None = None
     dataset_root: str | None = None
     config_dir: str = str(CONFIG_DIR)
@@ -143,6 +151,11 @@ class BenchmarkConfig:
             raise ValueError(f"variations must be a non-empty subset of [1, 2, 3, 4], got {self.variations}")
         if self.seeds is not None and not self.seeds:
             raise ValueError("seeds must not be empty")
+        if TRAIN_ROBOT not in self.eval_robots or not set(self.eval_robots) <= set(ROBOTS):
+            raise ValueError(
+                f"eval_robots must be a subset of {sorted(ROBOTS)} that includes {TRAIN_ROBOT!r}, "
+                f"got {self.eval_robots}"
+            )
 
     @property
     def settings(self) -> Preset:
@@ -171,8 +184,18 @@ class BenchmarkConfig:
     def train_dir(self, method: Method, seed: int) -> Path:
         return self.out / "train" / (method.trained_as or method.name) / f"seed{seed}"
 
-    def eval_dir(self, method: Method, seed: int, variation: int) -> Path:
-        return self.out / "eval" / method.name / f"seed{seed}" / f"variation{variation}"
+    def eval_dir(self, method: Method, seed: int, variation: int, robot: str = TRAIN_ROBOT) -> Path:
+        """`eval/<method>/seed<S>/[<robot>/]variation<V>`: the training arm has no arm level, so the
+        results folders of runs made before `eval_robots` stay valid."""
+        seed_dir = self.out / "eval" / method.name / f"seed{seed}"
+        return (seed_dir if robot == TRAIN_ROBOT else seed_dir / robot) / f"variation{variation}"
+
+
+def eval_name(method: str, seed: int, variation: int, robot: str = TRAIN_ROBOT) -> str:
+    """How an evaluation is named in job names and the missing list, e.g. "act seed 0 ur5e variation 2"
+    (no arm for the training arm, as before `eval_robots`)."""
+    arm = "" if robot == TRAIN_ROBOT else f"{robot} "
+    return f"{method} seed {seed} {arm}variation {variation}"
 
 
 @dataclass

@@ -1,5 +1,7 @@
 """The benchmark's results folder: `results.json`, `table.md` (the paper's Table 4-1) and `success.png`
-(the paper's Figure 4-3), built from the `eval_info.json` files that `lerobot-eval` wrote.
+(the paper's Figure 4-3), built from the `eval_info.json` files that `lerobot-eval` wrote. Each arm of
+`eval_robots` other than the training one (the Panda) gets its own table and panel: the same checkpoints
+evaluated on another embodiment.
 
 Means and standard deviations are over training seeds (sample std, ddof=1; 0 with one seed). The average
 column is the mean over the evaluated variations, per seed, then over seeds. A seed counts for a method once
@@ -7,6 +9,7 @@ all its variations are evaluated; the others are listed as missing (a benchmark 
 """
 
 import datetime as dt
+import itertools
 import json
 import os
 import platform
@@ -14,7 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig, training_budget
+from lerobot_objectcentric.benchmark_config import (
+    METHODS,
+    TRAIN_ROBOT,
+    BenchmarkConfig,
+    eval_name,
+    training_budget,
+)
 from lerobot_objectcentric.benchmark_jobs import COMMAND_LOG, EVAL_INFO
 
 # The paper's Table 4-1 (average %) and section 4.2 (ours per variation).
@@ -26,6 +35,7 @@ PAPER = {
 }  # fmt: skip
 PAPER_FPS = 9.68
 SCRATCH_NOTE = "ACT's ResNet18 is trained from scratch (no pretrained ImageNet weights offline)."
+ARM_NAMES = {"panda": "Panda", "ur5e": "UR5e"}  # how `gym_door.robots.ROBOTS` are written in titles
 
 
 def machine() -> dict:
@@ -59,19 +69,20 @@ def _stats(values: list[float]) -> dict:
 
 
 def collect_evaluations(cfg: BenchmarkConfig) -> tuple[list[dict], list[str]]:
-    """One row per (method, seed, variation) read from its `eval_info.json`, and the evaluations missing."""
+    """One row per (method, seed, arm, variation) from its `eval_info.json`, and the evaluations missing."""
     rows, missing = [], []
     for name in cfg.policies:
         for seed in cfg.seed_list():
-            for variation in cfg.variations:
-                path = cfg.eval_dir(METHODS[name], seed, variation) / EVAL_INFO
+            for robot, variation in itertools.product(cfg.eval_robots, cfg.variations):
+                path = cfg.eval_dir(METHODS[name], seed, variation, robot) / EVAL_INFO
                 if not path.exists():
-                    missing.append(f"{name} seed {seed} variation {variation}")
+                    missing.append(eval_name(name, seed, variation, robot))
                     continue
                 overall = json.loads(path.read_text())["overall"]
                 rows.append(
                     {
                         "method": name,
+                        "robot": robot,
                         "seed": seed,
                         "variation": variation,
                         "pc_success": overall["pc_success"],
@@ -101,7 +112,13 @@ def summarise(rows: list[dict], methods: list[str], seeds: list[int], variations
 def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
     """Write `results.json`, `table.md` and `success.png` into `cfg.out`; return the results."""
     rows, missing = collect_evaluations(cfg)
-    summary = summarise(rows, cfg.policies, cfg.seed_list(), cfg.variations)
+    by_robot = {
+        robot: summarise(
+            [r for r in rows if r["robot"] == robot], cfg.policies, cfg.seed_list(), cfg.variations
+        )
+        for robot in cfg.eval_robots
+    }
+    summary = by_robot[TRAIN_ROBOT]
     if not summary:
         raise FileNotFoundError(
             f"No eval_info.json under {cfg.out / 'eval'} completes a seed of {cfg.policies} on variations "
@@ -119,6 +136,7 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
             "configs": cfg.configs or cfg.settings.configs,
             "seeds": cfg.seed_list(),
             "variations": cfg.variations,
+            "eval_robots": cfg.eval_robots,
             "device": cfg.device_name(),
             "dataset": str(cfg.dataset),
         },
@@ -129,7 +147,8 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
         "notes": [SCRATCH_NOTE] if "act" in cfg.policies else [],
         "evaluations": rows,
         "missing": missing,
-        "summary": summary,
+        "summary": summary,  # on the training arm, as before `eval_robots`
+        "summary_by_robot": by_robot,
         "speed": json.loads(speed.read_text()) if speed.exists() else None,
         "paper": {"table_4_1": PAPER, "inference_fps": PAPER_FPS},
         "commands": [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else [],
@@ -145,16 +164,36 @@ def _cell(stats: dict) -> str:
     return f"{stats['mean']:.1f} ± {stats['std']:.1f}"
 
 
-def success_table(results: dict) -> str:
-    """Table 4-1: rows = methods, columns = success % per variation and the average, mean ± std over seeds."""
+def success_table(results: dict, robot: str = TRAIN_ROBOT) -> str:
+    """Table 4-1 on arm `robot`: rows = methods, columns = success % per variation and the average,
+    mean ± std over seeds."""
     variations = results["settings"]["variations"]
     header = ["Method", *[f"variation {v}" for v in variations], "average (%)", "seeds"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for name, entry in results["summary"].items():
+    for name, entry in results["summary_by_robot"][robot].items():
         cells = [_cell(entry[f"variation_{v}"]) for v in variations] + [_cell(entry["average"])]
         cells.append(", ".join(map(str, entry["seeds"])))
         lines.append(f"| {results['methods'][name]['label']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def arm_title(robot: str) -> str:
+    return (
+        f"Evaluated on the {ARM_NAMES.get(robot, robot)} (trained on {ARM_NAMES[TRAIN_ROBOT]} demonstrations)"
+    )
+
+
+def transfer_sections(results: dict) -> list[str]:
+    """Title, note and table of every other arm with a finished seed (cross-embodiment transfer)."""
+    parts = []
+    for robot, summary in results["summary_by_robot"].items():
+        if robot != TRAIN_ROBOT and summary:
+            parts += [
+                f"## {arm_title(robot)}",
+                f"The same checkpoints, seeds and episodes with `--env.robot={robot}`, no retraining.",
+                success_table(results, robot),
+            ]
+    return parts
 
 
 def speed_table(speed: dict) -> str:
@@ -183,6 +222,7 @@ def markdown(results: dict) -> str:
         *([f"Not evaluated yet: {', '.join(results['missing'])}."] if results["missing"] else []),
         "Paper (Table 4-1; average %, ours per variation from section 4.2): ACT 30.0, DP3 15.0, "
         "ours 100 / 100 / 100 / 80, average 95.0.",
+        *transfer_sections(results),
         "## Training budgets",
         "| Training | steps | batch size | samples |\n|---|---|---|---|\n"
         + "\n".join(
@@ -200,7 +240,8 @@ def markdown(results: dict) -> str:
 
 
 def plot(results: dict, path: Path) -> None:
-    """Figure 4-3: grouped bars of success % per variation (and average), one bar per method, std error bars."""
+    """Figure 4-3: grouped bars of success % per variation (and average), one bar per method, std error bars;
+    one panel per evaluated arm with a finished seed, each method in the same colour on every panel."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -208,20 +249,28 @@ def plot(results: dict, path: Path) -> None:
 
     variations = results["settings"]["variations"]
     groups = [f"variation_{v}" for v in variations] + ["average"]
-    names = list(results["summary"])
-    width = 0.8 / len(names)
-    fig, ax = plt.subplots(figsize=(1.6 * len(groups) + 2, 3.6))
-    for i, name in enumerate(names):
-        entry = results["summary"][name]
-        x = np.arange(len(groups)) + (i - (len(names) - 1) / 2) * width
-        means = [entry[g]["mean"] for g in groups]
-        stds = [entry[g]["std"] for g in groups]
-        ax.bar(x, means, width, yerr=stds, capsize=3, label=results["methods"][name]["label"])
-    ax.set_xticks(np.arange(len(groups)), [f"variation {v}" for v in variations] + ["average"])
-    ax.set_ylim(0, 105)
-    ax.set_ylabel("success rate [%]")
-    ax.set_title(f"Door opening, preset {results['preset']} ({len(results['settings']['seeds'])} seed(s))")
-    ax.legend(fontsize=7, loc="upper right")
+    colours = {name: f"C{i}" for i, name in enumerate(results["methods"])}
+    panels = {robot: summary for robot, summary in results["summary_by_robot"].items() if summary}
+    fig, axes = plt.subplots(
+        len(panels), 1, figsize=(1.6 * len(groups) + 2, 3.6 * len(panels)), squeeze=False
+    )
+    for ax, (robot, summary) in zip(axes[:, 0], panels.items(), strict=True):
+        width = 0.8 / len(summary)
+        for i, (name, entry) in enumerate(summary.items()):
+            x = np.arange(len(groups)) + (i - (len(summary) - 1) / 2) * width
+            means = [entry[g]["mean"] for g in groups]
+            stds = [entry[g]["std"] for g in groups]
+            label = results["methods"][name]["label"]
+            ax.bar(x, means, width, yerr=stds, capsize=3, color=colours[name], label=label)
+        ax.set_xticks(np.arange(len(groups)), [f"variation {v}" for v in variations] + ["average"])
+        ax.set_title(
+            f"Door opening, preset {results['preset']} ({len(results['settings']['seeds'])} seed(s))"
+            if robot == TRAIN_ROBOT
+            else arm_title(robot)
+        )
+        ax.set_ylim(0, 105)
+        ax.set_ylabel("success rate [%]")
+        ax.legend(fontsize=7, loc="upper right")
     m, settings = results["machine"], results["settings"]
     caption = (
         f"{settings['num_demos']} demos of variation 1, {settings['eval_episodes']} episodes per variation "

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import draccus
 import pytest
+from PIL import Image
 
 from lerobot_objectcentric import benchmark, benchmark_config
 from lerobot_objectcentric.benchmark import plan
@@ -107,6 +108,8 @@ def test_training_budgets_match_across_policies_in_each_preset():
         ({"policies": ["act", "ppo"]}, "policies must be a non-empty subset"),
         ({"variations": [0, 1]}, r"variations must be a non-empty subset of \[1, 2, 3, 4\]"),
         ({"seeds": []}, "seeds must not be empty"),
+        ({"eval_robots": ["panda", "kuka"]}, r"eval_robots must be a subset of \['panda', 'ur5e'\]"),
+        ({"eval_robots": ["ur5e"]}, "that includes 'panda'"),
     ],
 )
 def test_config_raises_error_naming_bad_value(kwargs, match):
@@ -134,8 +137,10 @@ def test_summary_covers_only_seeds_evaluated_on_every_variation():
     assert summary["m"]["variation_1"]["per_seed"] == [100.0]
 
 
-def _fake_eval_info(cfg: BenchmarkConfig, method: str, seed: int, variation: int, success: float) -> None:
-    path = cfg.eval_dir(METHODS[method], seed, variation) / EVAL_INFO
+def _fake_eval_info(
+    cfg: BenchmarkConfig, method: str, seed: int, variation: int, success: float, robot: str = "panda"
+) -> None:
+    path = cfg.eval_dir(METHODS[method], seed, variation, robot) / EVAL_INFO
     path.parent.mkdir(parents=True)
     overall = {"pc_success": success, "n_episodes": 20, "eval_s": 1.0}
     path.write_text(json.dumps({"overall": overall}))
@@ -157,6 +162,67 @@ def test_report_only_writes_partial_results_without_running_anything(tmp_path):
     table = (tmp_path / "table.md").read_text()
     assert "| 37.5 ± 53.0 | 0, 1 |" in table and "Not evaluated yet: act seed 2 variation 2" in table
     assert (tmp_path / "success.png").stat().st_size > 0
+
+
+def test_plan_evaluates_the_panda_trained_checkpoints_on_the_ur5e_without_retraining(tmp_path):
+    cfg = BenchmarkConfig(
+        output_dir=str(tmp_path),
+        policies=["act", "objectcentric_act_oracle_contact"],
+        seeds=[0],
+        eval_robots=["panda", "ur5e"],
+    )
+    jobs = {job.name: job for job in plan(cfg)}
+    trainings = [n for n in jobs if n.startswith("train ")]
+    assert trainings == ["train act seed 0", "train objectcentric_act seed 0"]
+    assert len([n for n in jobs if n.startswith("eval ")]) == 2 * 2 * 4
+    panda = jobs["eval act seed 0 variation 2"].command()
+    ur5e = jobs["eval act seed 0 ur5e variation 2"].command()
+    assert not any(flag.startswith("--env.robot") for flag in panda)  # the commands of earlier runs
+    # The same checkpoint, variation, seeds and episodes, only the arm and the folder differ.
+    assert [flag for flag in ur5e if flag != "--env.robot=ur5e"][:-1] == panda[:-1]
+    assert panda[-1] == f"--output_dir={tmp_path / 'eval' / 'act' / 'seed0' / 'variation2'}"
+    assert ur5e[-1] == f"--output_dir={tmp_path / 'eval' / 'act' / 'seed0' / 'ur5e' / 'variation2'}"
+    oracle = jobs["eval objectcentric_act_oracle_contact seed 0 ur5e variation 4"]
+    assert "--env.robot=ur5e" in oracle.command() and "--policy.contact_source=oracle" in oracle.command()
+
+
+def test_report_gives_each_evaluated_arm_its_summary_table_and_panel(tmp_path):
+    cfg = BenchmarkConfig(
+        output_dir=str(tmp_path),
+        policies=["act", "dp3"],
+        seeds=[0],
+        variations=[1, 2],
+        eval_robots=["panda", "ur5e"],
+        report_only=True,
+    )
+    for method, robot, successes in [
+        ("act", "panda", (100.0, 50.0)),
+        ("dp3", "panda", (100.0, 0.0)),
+        ("act", "ur5e", (40.0, 10.0)),
+        ("dp3", "ur5e", (30.0,)),  # variation 2 still running
+    ]:
+        for variation, success in zip(cfg.variations, successes, strict=False):
+            _fake_eval_info(cfg, method, 0, variation, success, robot)
+    results = benchmark.run(cfg)
+    assert results["summary"] == results["summary_by_robot"]["panda"]
+    assert list(results["summary"]) == ["act", "dp3"]
+    assert list(results["summary_by_robot"]["ur5e"]) == ["act"]
+    assert results["summary_by_robot"]["ur5e"]["act"]["average"]["per_seed"] == [25.0]
+    assert results["missing"] == ["dp3 seed 0 ur5e variation 2"]
+    table = (tmp_path / "table.md").read_text()
+    panda_part, ur5e_part = table.split("## Evaluated on the UR5e (trained on Panda demonstrations)")
+    assert "| 75.0 ± 0.0 | 0 |" in panda_part and "| 50.0 ± 0.0 | 0 |" in panda_part
+    ur5e_table = ur5e_part.split("## Training budgets")[0]
+    ur5e_rows = [line for line in ur5e_table.splitlines() if line.startswith("| ")]
+    assert ur5e_rows[1:] == [f"| {METHODS['act'].label} | 40.0 ± 0.0 | 10.0 ± 0.0 | 25.0 ± 0.0 | 0 |"]
+    two_panels = Image.open(tmp_path / "success.png").size
+
+    # Panda only (the default) on the same folder: the results of before, one panel.
+    panda_only = benchmark.run(dataclasses.replace(cfg, eval_robots=["panda"]))
+    assert panda_only["summary"] == results["summary"] and panda_only["missing"] == []
+    assert "UR5e" not in (tmp_path / "table.md").read_text()
+    one_panel = Image.open(tmp_path / "success.png").size
+    assert two_panels == (one_panel[0], 2 * one_panel[1])
 
 
 def test_time_left_averages_finished_jobs_of_the_same_key():

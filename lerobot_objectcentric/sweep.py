@@ -7,8 +7,10 @@ finished cells are reused, so an interrupted sweep resumes), and `sweep_report` 
 
     lerobot-door-sweep --benchmark_dir=outputs/benchmark/cpu --grid=cpu
     lerobot-door-sweep --benchmark_dir=... --grid=fine --policies=[objectcentric_act] --episodes=40
+    lerobot-door-sweep --benchmark_dir=outputs/benchmark/cpu --robot=ur5e   # Panda-trained, on the UR5e
 
-Layout of `output_dir` (default `<benchmark_dir>/sweep/<grid>`): `eval/<method>/seed<S>/<axis>/<cell>/`,
+Layout of `output_dir` (default `<benchmark_dir>/sweep/<grid>`, `<benchmark_dir>/sweep/<grid>_<robot>` on
+another arm than the Panda): `eval/<method>/seed<S>/<axis>/<cell>/`,
 `logs/`, `commands.jsonl`, `sweep.json` (every cell's success), `placement_map_<method>.png`,
 `door_scale.png`, `camera_arc.png`.
 """
@@ -23,8 +25,9 @@ import draccus
 import numpy as np
 
 from gym_door import variations as v
+from gym_door.robots import ROBOTS
 from lerobot_objectcentric.benchmark import EVAL_SEED
-from lerobot_objectcentric.benchmark_config import METHODS, PRESETS, BenchmarkConfig
+from lerobot_objectcentric.benchmark_config import METHODS, PRESETS, TRAIN_ROBOT, BenchmarkConfig
 from lerobot_objectcentric.benchmark_jobs import Job, eval_job, run_jobs
 
 DEFAULT_POLICIES = ["objectcentric_act", "objectcentric_act_base_frame", "act", "dp3"]
@@ -130,9 +133,10 @@ class SweepConfig:
         grid: "cpu" (about an hour per method here), "fine" (bigger machines) or "tiny" (tests).
         policies: Methods to sweep (names as in the benchmark).
         seed: Training seed whose checkpoints are swept.
+        robot: Arm the cells are evaluated with (`--env.robot`); the checkpoints are trained on the Panda.
         axes: Which of "placement", "door_scale", "camera_arc".
         episodes: Episodes per cell; default the grid's.
-        output_dir: Default `<benchmark_dir>/sweep/<grid>`.
+        output_dir: Default `<benchmark_dir>/sweep/<grid>`, with `_<robot>` appended on another arm.
         report_only: Run nothing; write `sweep.json` and the figures from the cells already on disk.
     """
 
@@ -141,6 +145,7 @@ class SweepConfig:
     grid: str = "cpu"
     policies: list[str] = field(default_factory=lambda: list(DEFAULT_POLICIES))
     seed: int = 0
+    robot: str = TRAIN_ROBOT
     axes: list[str] = field(default_factory=lambda: list(AXES))
     episodes: int | None = None
     output_dir: str | None = None
@@ -156,12 +161,15 @@ class SweepConfig:
             raise ValueError(f"policies must be a non-empty subset of {sorted(METHODS)}, got {self.policies}")
         if not self.axes or not set(self.axes) <= set(AXES):
             raise ValueError(f"axes must be a non-empty subset of {list(AXES)}, got {self.axes}")
+        if self.robot not in ROBOTS:
+            raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {self.robot!r}")
         if self.episodes is not None and self.episodes < 1:
             raise ValueError(f"episodes must be >= 1, got {self.episodes}")
 
     @property
     def out(self) -> Path:
-        return Path(self.output_dir or Path(self.benchmark_dir) / "sweep" / self.grid)
+        name = self.grid if self.robot == TRAIN_ROBOT else f"{self.grid}_{self.robot}"
+        return Path(self.output_dir or Path(self.benchmark_dir) / "sweep" / name)
 
     @property
     def n_episodes(self) -> int:
@@ -187,6 +195,7 @@ def plan(cfg: SweepConfig) -> list[Job]:
         if settings.eval_episode_length is None
         else [f"--env.episode_length={settings.eval_episode_length}"]
     )
+    arm = [] if cfg.robot == TRAIN_ROBOT else [f"--env.robot={cfg.robot}"]
     jobs = []
     for name in cfg.policies:
         method = METHODS[name]
@@ -196,6 +205,7 @@ def plan(cfg: SweepConfig) -> list[Job]:
                 args = [
                     "--env.type=door",
                     "--env.variation=1",
+                    *arm,
                     f"--env.obs_type={method.obs_type}",
                     *length,
                     *cell.env_args,

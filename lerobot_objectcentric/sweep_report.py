@@ -11,8 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from lerobot_objectcentric.benchmark_config import METHODS
+from lerobot_objectcentric.benchmark_config import METHODS, TRAIN_ROBOT
 from lerobot_objectcentric.benchmark_jobs import EVAL_INFO
+from lerobot_objectcentric.report import ARM_NAMES
 from lerobot_objectcentric.sweep import GRIDS, SweepConfig, cells
 
 
@@ -41,6 +42,7 @@ def collect(cfg: SweepConfig) -> dict:
         "grid": cfg.grid,
         "grid_values": GRIDS[cfg.grid].__dict__ | {"episodes": cfg.n_episodes},
         "seed": cfg.seed,
+        "robot": cfg.robot,
         # Relative to the sweep folder, so the file does not name the machine that ran it.
         "benchmark_dir": os.path.relpath(Path(cfg.benchmark_dir).resolve(), cfg.out.resolve()),
         "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}",
@@ -68,8 +70,10 @@ def placement_map(results: dict, method: str, path: Path) -> None:
         ax.set_title(f"yaw {yaw:+.0f} deg", fontsize=9)
     axes[0][0].set_ylabel("door x [m]")
     label = METHODS[method].label if method in METHODS else method
+    robot = results["settings"]["robot"]
+    arm = "" if robot == TRAIN_ROBOT else f" on the {ARM_NAMES.get(robot, robot)}"
     episodes = results["settings"]["grid_values"]["episodes"]
-    fig.suptitle(f"{label}: success [%] per door placement ({episodes} episodes per cell)", fontsize=10)
+    fig.suptitle(f"{label}{arm}: success [%] per door placement ({episodes} episodes per cell)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -1,5 +1,6 @@
 """`lerobot-door-sweep`: the grid's cells (fast) and the `tiny` grid end to end on a tiny benchmark (slow)."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -44,6 +45,7 @@ def test_camera_arc_keeps_height_and_distance_to_the_look_at_point(angle):
         ({"policies": ["nope"]}, "policies must be"),
         ({"axes": ["door_colour"]}, "axes must be"),
         ({"episodes": 0}, "episodes must be"),
+        ({"robot": "kuka"}, r"robot must be one of \['panda', 'ur5e'\]"),
     ],
 )
 def test_config_raises_error_naming_bad_value(kwargs, match):
@@ -56,6 +58,26 @@ def test_plan_evaluates_every_cell_of_every_method_with_its_env_flags(tmp_path):
     jobs = sweep.plan(cfg)
     assert len(jobs) == 2 * sum(len(c) for c in sweep.cells(cfg).values())
     assert len({j.name for j in jobs}) == len(jobs)
+
+
+def test_sweep_on_the_ur5e_evaluates_every_cell_with_the_arm_into_its_own_folder(tmp_path):
+    panda = SweepConfig(benchmark_dir=str(tmp_path), policies=["act"])
+    ur5e = SweepConfig(benchmark_dir=str(tmp_path), policies=["act"], robot="ur5e")
+    assert panda.out == tmp_path / "sweep" / "cpu" and ur5e.out == tmp_path / "sweep" / "cpu_ur5e"
+    for panda_job, ur5e_job in zip(sweep.plan(panda), sweep.plan(ur5e), strict=True):
+        on_panda, on_ur5e = panda_job.command(), ur5e_job.command()
+        assert not any(flag.startswith("--env.robot") for flag in on_panda)
+        # The same checkpoint and cell, only the arm and the folder differ.
+        assert [flag for flag in on_ur5e if flag != "--env.robot=ur5e"][:-1] == on_panda[:-1]
+        assert on_ur5e[-1].startswith(f"--output_dir={ur5e.out}")
+    cell = sweep.cells(ur5e)["placement"][0]
+    info = ur5e.cell_dir("act", "placement", cell) / EVAL_INFO
+    info.parent.mkdir(parents=True)
+    info.write_text(json.dumps({"overall": {"pc_success": 30.0}}))
+    results = sweep.run(dataclasses.replace(ur5e, axes=["placement"], report_only=True))
+    assert results["settings"]["robot"] == "ur5e"
+    assert results["methods"]["act"]["placement"][0]["pc_success"] == 30.0
+    assert (ur5e.out / "placement_map_act.png").stat().st_size > 0
 
 
 @pytest.mark.slow

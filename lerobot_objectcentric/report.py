@@ -13,6 +13,7 @@ import itertools
 import json
 import os
 import platform
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +61,22 @@ def machine() -> dict:
     }
 
 
+def relative_paths(value, out: Path):
+    """`value` (JSON-like) with the results folder's path written as relative to it and console scripts by
+    their name, so the results files do not name the machine that made them."""
+    if isinstance(value, dict):
+        return {k: relative_paths(v, out) for k, v in value.items()}
+    if isinstance(value, list):
+        return [relative_paths(v, out) for v in value]
+    if not isinstance(value, str):
+        return value
+    for prefix in dict.fromkeys([str(out.resolve()), str(out)]):
+        if prefix not in (".", ""):
+            value = value.replace(prefix + os.sep, "").replace(prefix, ".")
+    script_dir = str(Path(sys.executable).parent) + os.sep
+    return value.replace(script_dir, "")
+
+
 def _stats(values: list[float]) -> dict:
     return {
         "mean": float(np.mean(values)),
@@ -88,7 +105,7 @@ def collect_evaluations(cfg: BenchmarkConfig) -> tuple[list[dict], list[str]]:
                         "pc_success": overall["pc_success"],
                         "n_episodes": overall["n_episodes"],
                         "eval_s": overall["eval_s"],
-                        "eval_info": str(path),
+                        "eval_info": str(path.relative_to(cfg.out)),
                     }
                 )
     return rows, missing
@@ -138,7 +155,7 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
             "variations": cfg.variations,
             "eval_robots": cfg.eval_robots,
             "device": cfg.device_name(),
-            "dataset": str(cfg.dataset),
+            "dataset": os.path.relpath(cfg.dataset, cfg.out),
         },
         "methods": {
             n: {"label": METHODS[n].label, "trained_as": METHODS[n].trained_as} for n in cfg.policies
@@ -154,6 +171,7 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
         "commands": [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else [],
         "this_run": this_run,
     }
+    results = relative_paths(results, cfg.out)
     (cfg.out / "results.json").write_text(json.dumps(results, indent=2))
     (cfg.out / "table.md").write_text(markdown(results))
     plot(results, cfg.out / "success.png")

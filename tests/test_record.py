@@ -70,7 +70,8 @@ def test_recording_is_deterministic(tmp_path):
 
 
 def test_records_with_the_ur5e(tmp_path):
-    ds = _record(tmp_path / "ur5e", num_episodes=1, seed=0, robot="ur5e")
+    home = {"start_xyz_noise": [0.0, 0.0, 0.0], "start_yaw_noise_deg": 0.0}
+    ds = _record(tmp_path / "ur5e", num_episodes=1, seed=0, robot="ur5e", **home)
     assert ds.meta.robot_type == "ur5e"
     assert ds.num_frames == SHORT["episode_length"]
     # The episode starts at the same gripper pose as on the Panda: pinch at (0.30, 0, 0.60) m.

@@ -1,0 +1,40 @@
+"""The benchmark's results files name paths relative to the results folder, not the machine that ran them."""
+
+import json
+import sys
+from pathlib import Path
+
+from lerobot_objectcentric import benchmark
+from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig
+from lerobot_objectcentric.benchmark_jobs import COMMAND_LOG, EVAL_INFO
+from lerobot_objectcentric.report import relative_paths
+
+
+def test_relative_paths_strips_the_results_folder_and_the_script_folder(tmp_path):
+    out = tmp_path / "bench"
+    script = str(Path(sys.executable).parent / "lerobot-eval")
+    value = {"cmd": [script, f"--output_dir={out}/eval/x", f"--policy.path={out.resolve()}/train"], "n": 3}
+    assert relative_paths(value, out) == {
+        "cmd": ["lerobot-eval", "--output_dir=eval/x", "--policy.path=train"],
+        "n": 3,
+    }
+    assert relative_paths(str(out), out) == "."
+
+
+def test_results_json_holds_no_absolute_path_of_the_run(tmp_path):
+    out = tmp_path / "bench"
+    cfg = BenchmarkConfig(output_dir=str(out), policies=["dp3"], variations=[1], seeds=[0], report_only=True)
+    path = cfg.eval_dir(METHODS["dp3"], 0, 1) / EVAL_INFO
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"overall": {"pc_success": 50.0, "n_episodes": 2, "eval_s": 1.0}}))
+    command = [str(Path(sys.executable).parent / "lerobot-eval"), f"--output_dir={path.parent}"]
+    (out / COMMAND_LOG).write_text(
+        json.dumps({"job": "eval", "command": command, "log": f"{out}/logs/e.log"}) + "\n"
+    )
+    benchmark.run(cfg)
+    text = (out / "results.json").read_text()
+    assert str(tmp_path) not in text and str(Path(sys.executable).parent) not in text
+    results = json.loads(text)
+    assert results["evaluations"][0]["eval_info"] == "eval/dp3/seed0/variation1/eval_info.json"
+    assert results["settings"]["dataset"] == "dataset"
+    assert results["commands"][0]["command"] == ["lerobot-eval", "--output_dir=eval/dp3/seed0/variation1"]

@@ -75,8 +75,8 @@ def test_overlay_draws_on_a_copy():
 
 
 def test_key_frames_span_the_episode():
-    assert key_frames(10, 4) == [0, 3, 6, 9]
-    assert key_frames(2, 4) == [0, 1]
+    assert key_frames(9, 4) == [0, 3, 6, 9]
+    assert key_frames(1, 4) == [0, 1]
 
 
 def test_train_log_parsing_recovers_rounded_steps():
@@ -176,6 +176,7 @@ def _check_rrd(path: Path, entities: set[str]) -> None:
     assert entities <= logged, logged
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy_type", ["objectcentric_act", "act", "dp3"])
 def test_visualizer_writes_video_strip_and_rrd_of_a_rollout(policy_type, objectcentric_run, tmp_path):
     checkpoint = {
@@ -201,6 +202,7 @@ def test_visualizer_writes_video_strip_and_rrd_of_a_rollout(policy_type, objectc
         _check_rrd(Path(summary["rrd"]), entities)
 
 
+@pytest.mark.slow
 def test_visualizer_shows_a_recorded_episode_from_the_console_script(dataset, tmp_path):
     args = [f"--{k}={v}" for k, v in SCENE.items() if k != "episode_length"]
     run_cli(
@@ -220,6 +222,7 @@ def test_visualizer_needs_exactly_one_source():
         VisualizeConfig(policy=PolicySource(path="x"), dataset=DatasetSource(repo_id="a/b"))
 
 
+@pytest.mark.slow
 def test_curves_of_a_short_run_plot_train_and_validation(objectcentric_run, dataset, tmp_path):
     train_dir, log = objectcentric_run
     output = tmp_path / "curves.png"
@@ -237,6 +240,7 @@ def test_curves_of_a_short_run_plot_train_and_validation(objectcentric_run, data
         assert all(np.isfinite(v) for v in terms.values())
 
 
+@pytest.mark.slow
 def test_lerobot_dataset_viz_saves_our_dataset_with_its_point_clouds(dataset, tmp_path):
     pytest.importorskip("rerun")
     run_cli(

@@ -7,7 +7,7 @@ under `torch.no_grad` on held-out episodes (a dataset recorded with other seeds,
 `lerobot-door-record --seed=1000 --root=data/door_val`), with the frame windows lerobot-train uses
 (`resolve_delta_timestamps`). The train curves are the `step:... loss:...` lines lerobot-train logs every
 `log_freq` steps (averages over those steps, in train mode: dropout on); the benchmark keeps them in
-`logs/train_<method>_seed<S>.log`, a plain run needs `lerobot-train ... 2>&1 | tee train.log`.
+`logs/train_<method>_seed_<S>.log`, a plain run needs `lerobot-train ... 2>&1 | tee train.log`.
 
     python -m lerobot_objectcentric.visualize.curves --train_dir=outputs/oc --train_log=train.log \\
         --val_repo_id=local/door_val --val_root=data/door_val --output=curves.png

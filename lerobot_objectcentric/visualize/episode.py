@@ -12,11 +12,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
+import gymnasium as gym
 import numpy as np
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from lerobot.envs.factory import make_env
-from lerobot.envs.utils import close_envs
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
 from gym_door import constants as c
@@ -118,8 +117,16 @@ def _contact_view(policy, batch: dict) -> dict:
 def policy_episode(checkpoint: Path, env_cfg: DoorEnv, seed: int, device: str = "cpu") -> Episode:
     """Run one episode of the policy at `checkpoint` in the env `env_cfg` describes, seeded with `seed`."""
     policy, to_batch, to_action = load_policy_chain(checkpoint, env_cfg, {}, device)
-    envs = make_env(env_cfg, n_envs=1, use_async_envs=False)
-    vec_env = next(iter(next(iter(envs.values())).values()))
+    # `make_env`'s vector env, but with NEXT_STEP autoreset: LeRobot's SAME_STEP resets the env inside the
+    # final step, and the last frame (the door open) would show the next episode.
+    vec_env = gym.vector.SyncVectorEnv(
+        [
+            lambda: gym.make(
+                env_cfg.gym_id, disable_env_checker=env_cfg.disable_env_checker, **env_cfg.gym_kwargs
+            )
+        ],
+        autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP,
+    )
     env = vec_env.envs[0]
     try:
         policy.reset()
@@ -156,7 +163,7 @@ def policy_episode(checkpoint: Path, env_cfg: DoorEnv, seed: int, device: str = 
             raw, _, terminated, truncated, info = vec_env.step(env_action)
             done, step = bool(terminated[0] or truncated[0]), step + 1
     finally:
-        close_envs(envs)
+        vec_env.close()
     title = f"{policy.name}, variation {env_cfg.variation}, seed {seed}"
     name = f"{policy.name}_variation{env_cfg.variation}_seed{seed}"
     kind = "probability" if policy.name in CONTACT_POLICIES else None

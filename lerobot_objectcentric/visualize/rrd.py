@@ -3,7 +3,7 @@
 Entities, base frame [m]: `world/door_cloud` (points coloured by contact, with the per-point contact
 probability or label as `contact`), `world/contact_point` (p*), `world/door_frame` (arrows: R's rows at
 p*), `world/chunk` (the chunk's end-effector targets), `world/gripper` (the current end-effector pose),
-`world/camera` (pinhole at the camera's pose) with `world/camera/image` (RGB at the render size), `depth`
+`world/camera` (pinhole at the camera's pose) with `world/camera/image` (RGB at the render size, JPEG), `depth`
 (observation-size depth [m]) and `hinge_angle_deg` / `success` (time series).
 """
 
@@ -55,7 +55,7 @@ def write_rrd(episode: Episode, path: Path) -> None:
     rec.log("description", rr.TextDocument(episode.title), static=True)
     for frame in episode.frames:
         rec.set_time("step", sequence=frame.step)
-        rec.log("world/camera/image", rr.Image(frame.image))
+        rec.log("world/camera/image", rr.Image(frame.image).compress(jpeg_quality=90))
         if frame.depth is not None:
             rec.log("depth", rr.DepthImage(frame.depth, meter=1.0))
         rec.log("hinge_angle_deg", rr.Scalars(np.rad2deg(frame.door_angle)))

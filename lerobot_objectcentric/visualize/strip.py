@@ -1,10 +1,12 @@
 """A strip of key frames in the form of the paper's Figure 4-4: each column the annotated camera image over
 a 3-D view of the door cloud (coloured by contact), p*, the door frame at p* and the chunk's trajectory."""
 
+import io
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from PIL import Image
 
 from lerobot_objectcentric.visualize.episode import Episode, FrameView
 from lerobot_objectcentric.visualize.overlay import AXIS_LENGTH, CONTACT_COLORMAP, Camera
@@ -13,9 +15,9 @@ from lerobot_objectcentric.visualize.video import annotate, frame_text
 AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
 
 
-def key_frames(num_frames: int, count: int) -> list[int]:
-    """`count` frame indices spread evenly from the first frame to the last (fewer for short episodes)."""
-    return sorted({round(float(i)) for i in np.linspace(0, num_frames - 1, min(count, num_frames))})
+def key_frames(end: int, count: int) -> list[int]:
+    """`count` frame indices spread evenly over frames 0..`end` (fewer when there are fewer frames)."""
+    return sorted({round(float(i)) for i in np.linspace(0, end, min(count, end + 1))})
 
 
 def _camera_view(camera: Camera) -> tuple[float, float]:
@@ -62,8 +64,10 @@ def _plot_3d(ax, episode: Episode, frame: FrameView) -> None:
 
 
 def write_strip(episode: Episode, path: Path, count: int = 4) -> list[int]:
-    """Write the PNG strip of `count` key frames; return their indices."""
-    indices = key_frames(len(episode.frames), count)
+    """Write the PNG strip of `count` key frames, from the first frame to the first one with the door open
+    (approach, grasp, pull; the last frame if it never opens), as a 256-colour PNG; return their indices."""
+    opened = [i for i, frame in enumerate(episode.frames) if frame.is_success]
+    indices = key_frames(opened[0] if opened else len(episode.frames) - 1, count)
     fig = Figure(figsize=(3.0 * len(indices), 6.4), dpi=110)
     for column, index in enumerate(indices):
         frame = episode.frames[index]
@@ -81,5 +85,7 @@ def write_strip(episode: Episode, path: Path, count: int = 4) -> list[int]:
     fig.suptitle(f"{episode.title}\n{legend}", fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    Image.open(buffer).convert("RGB").quantize(256).save(path, optimize=True)  # a third of the size
     return indices

@@ -32,7 +32,8 @@ from lerobot_objectcentric.benchmark_config import (
     eval_name,
     training_budget,
 )
-from lerobot_objectcentric.benchmark_jobs import Job, eval_job, record_job, run_jobs, speed_job, train_job
+from lerobot_objectcentric.benchmark_jobs import Job, eval_job, record_job, speed_job, train_job
+from lerobot_objectcentric.launchers import Launcher, make_launcher
 
 REPO_ID = "local/door_v1"
 EVAL_SEED = 100_000  # first evaluation episode seed: far from the demonstration seeds (0, 1, ...)
@@ -80,24 +81,29 @@ def plan(cfg: BenchmarkConfig) -> list[Job]:
     record_args = ["--seed=0", "--variation=1", f"--num_workers={settings.record_workers}"]
     if settings.episode_length is not None:
         record_args.append(f"--episode_length={settings.episode_length}")
-    jobs = [record_job(cfg.dataset, REPO_ID, settings.num_demos, record_args)]
+    record = record_job(cfg.dataset, REPO_ID, settings.num_demos, record_args)
+    jobs, trainings = [record], []
     trained = [m for m in METHODS.values() if any((x.trained_as or x.name) == m.name for x in methods)]
     for method in trained:
         steps = training_budget(cfg, method)["steps"]
         for seed in cfg.seed_list():
             train_dir = cfg.train_dir(method, seed)
-            name = f"train {method.name} seed {seed}"
-            jobs.append(
-                train_job(name, f"train/{method.name}", train_dir, steps, _train_args(cfg, method, seed))
+            name, args = f"train {method.name} seed {seed}", _train_args(cfg, method, seed)
+            train = train_job(
+                name, f"train/{method.name}", train_dir, steps, args, cfg.train_gpus, (record.name,)
             )
+            jobs.append(train)
+            trainings.append(train.name)
             for evaluated in [m for m in methods if (m.trained_as or m.name) == method.name]:
                 for robot, variation in itertools.product(cfg.eval_robots, cfg.variations):
                     name = f"eval {eval_name(evaluated.name, seed, variation, robot)}"
                     eval_dir = cfg.eval_dir(evaluated, seed, variation, robot)
                     args = _eval_args(cfg, evaluated, variation, robot)
-                    jobs.append(eval_job(name, f"eval/{evaluated.name}/{robot}", eval_dir, train_dir, args))
+                    key = f"eval/{evaluated.name}/{robot}"
+                    jobs.append(eval_job(name, key, eval_dir, train_dir, args, after=(train.name,)))
     if cfg.measure_speed:
-        jobs.append(speed_job(cfg.out / "speed_spec.json", speed_spec(cfg, methods), cfg.out / "speed.json"))
+        spec = speed_spec(cfg, methods)
+        jobs.append(speed_job(cfg.out / "speed_spec.json", spec, cfg.out / "speed.json", tuple(trainings)))
     return jobs
 
 
@@ -118,13 +124,20 @@ def speed_spec(cfg: BenchmarkConfig, methods: list[Method]) -> dict:
     return {"device": cfg.device_name(), "policies": policies}
 
 
-def run(cfg: BenchmarkConfig) -> dict:
-    """Run (or resume) the benchmark and write the results folder; return the results."""
+def run(cfg: BenchmarkConfig, launcher: Launcher | None = None) -> dict:
+    """Run (or resume) the benchmark and write the results folder; return the results.
+
+    Args:
+        cfg: The benchmark.
+        launcher: Where the jobs run; default the one `cfg.launcher` names.
+    """
     cfg.out.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env = {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     if cfg.settings.threads is not None:
-        env.setdefault("OMP_NUM_THREADS", str(cfg.settings.threads))
-    this_run = [] if cfg.report_only else run_jobs(plan(cfg), cfg.out, env)
+        env["OMP_NUM_THREADS"] = os.environ.get("OMP_NUM_THREADS", str(cfg.settings.threads))
+    if launcher is None:
+        launcher = make_launcher(cfg.launcher, cfg.slurm, cfg.train_gpus, cfg.device_name() != "cpu")
+    this_run = [] if cfg.report_only else launcher.run(plan(cfg), cfg.out, env)
     results = report.write_results(cfg, this_run)
     print("\n\n".join([report.success_table(results), *report.transfer_sections(results)]))
     print(f"Results in {cfg.out.resolve()}")

@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gym_door.robots import ROBOTS
+from lerobot_objectcentric.launchers import LAUNCHERS, SlurmConfig
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 # The arm of the demonstrations (`lerobot-door-record`'s default): every method trains on it.
@@ -126,6 +127,12 @@ class BenchmarkConfig:
         measure_speed: Time every policy's inference side by side (`speed.json`).
         report_only: Run nothing; write the results folder from the evaluations already on disk, e.g. while
             a long benchmark still runs. Each row is over the seeds its method has finished.
+        launcher: "local" (every job here, one after the other) or "slurm" (every job a Slurm job through
+            submitit, independent jobs in parallel; needs the `[slurm]` extra). See `launchers`.
+        train_gpus: GPUs per training; more than 1 trains with LeRobot's accelerate launch
+            (`accelerate launch --multi_gpu --num_processes=N lerobot-train ...`).
+        slurm: Resources of each Slurm job (`--slurm.partition`, `--slurm.gpus_per_job`,
+            `--slurm.cpus_per_job`, `--slurm.time_min`).
     """
 
     preset: str = "cpu"
@@ -140,8 +147,15 @@ class BenchmarkConfig:
     configs: str | None = None
     measure_speed: bool = True
     report_only: bool = False
+    launcher: str = "local"
+    train_gpus: int = 1
+    slurm: SlurmConfig = field(default_factory=SlurmConfig)
 
     def __post_init__(self) -> None:
+        if self.launcher not in LAUNCHERS:
+            raise ValueError(f"launcher must be one of {list(LAUNCHERS)}, got {self.launcher!r}")
+        if self.train_gpus < 1:
+            raise ValueError(f"train_gpus must be >= 1, got {self.train_gpus}")
         if self.preset not in PRESETS:
             raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {self.preset!r}")
         unknown = sorted(set(self.policies) - set(METHODS))

@@ -43,6 +43,8 @@ class Job:
         done: True when the job's result exists and can be reused.
         command: The command that produces the result from the current state on disk (fresh or resumed).
         key: Groups jobs of similar duration for the time-left estimate, e.g. "train/act".
+        after: Names of the jobs whose results this one needs (a launcher that runs jobs in parallel starts it,
+            and builds its command, only once they are done).
     """
 
     kind: str
@@ -50,6 +52,7 @@ class Job:
     done: Callable[[], bool]
     command: Callable[[], list[str]]
     key: str = ""
+    after: tuple[str, ...] = ()
     duration_s: float | None = field(default=None, init=False)
 
 
@@ -90,24 +93,39 @@ def policy_path(train_dir: Path) -> Path:
     return (_last_checkpoint(train_dir) / PRETRAINED_MODEL_DIR).resolve()
 
 
-def train_job(name: str, key: str, train_dir: Path, steps: int, args: list[str]) -> Job:
-    """`lerobot-train` into `train_dir` for `steps` steps, resuming from its last checkpoint if it has one."""
+def train_launch(gpus: int) -> list[str]:
+    """The start of a `lerobot-train` command on `gpus` GPUs: LeRobot's multi-GPU training runs through
+    accelerate (`accelerate launch --multi_gpu --num_processes=N $(which lerobot-train) ...`)."""
+    if gpus < 1:
+        raise ValueError(f"a training needs at least 1 GPU or the CPU (gpus=1), got gpus={gpus}")
+    train = console_script("lerobot-train")
+    if gpus == 1:
+        return [train]
+    return [console_script("accelerate"), "launch", "--multi_gpu", f"--num_processes={gpus}", train]
+
+
+def train_job(
+    name: str,
+    key: str,
+    train_dir: Path,
+    steps: int,
+    args: list[str],
+    gpus: int = 1,
+    after: tuple[str, ...] = (),
+) -> Job:
+    """`lerobot-train` into `train_dir` for `steps` steps on `gpus` GPUs (see `train_launch`), resuming
+    from its last checkpoint if it has one."""
 
     def command() -> list[str]:
         if checkpoint_step(train_dir) is not None:
             config = _last_checkpoint(train_dir) / PRETRAINED_MODEL_DIR / TRAIN_CONFIG
-            return [
-                console_script("lerobot-train"),
-                f"--config_path={config}",
-                "--resume=true",
-                f"--steps={steps}",
-            ]
+            return [*train_launch(gpus), f"--config_path={config}", "--resume=true", f"--steps={steps}"]
         # lerobot-train refuses an existing output folder: one without a checkpoint holds nothing to keep.
         shutil.rmtree(train_dir, ignore_errors=True)
         train_dir.parent.mkdir(parents=True, exist_ok=True)
-        return [console_script("lerobot-train"), *args, f"--output_dir={train_dir}"]
+        return [*train_launch(gpus), *args, f"--output_dir={train_dir}"]
 
-    return Job("train", name, lambda: checkpoint_step(train_dir) == steps, command, key)
+    return Job("train", name, lambda: checkpoint_step(train_dir) == steps, command, key, after)
 
 
 def _newer_than_checkpoints(result: Path, train_dirs: list[Path]) -> bool:
@@ -118,7 +136,9 @@ def _newer_than_checkpoints(result: Path, train_dirs: list[Path]) -> bool:
     return all(w.exists() and result.stat().st_mtime >= w.stat().st_mtime for w in weights)
 
 
-def eval_job(name: str, key: str, eval_dir: Path, train_dir: Path, args: list[str]) -> Job:
+def eval_job(
+    name: str, key: str, eval_dir: Path, train_dir: Path, args: list[str], after: tuple[str, ...] = ()
+) -> Job:
     """`lerobot-eval` of the final checkpoint in `train_dir`, writing `eval_dir/eval_info.json`."""
 
     def command() -> list[str]:
@@ -130,10 +150,13 @@ def eval_job(name: str, key: str, eval_dir: Path, train_dir: Path, args: list[st
             f"--output_dir={eval_dir}",
         ]
 
-    return Job("eval", name, lambda: _newer_than_checkpoints(eval_dir / EVAL_INFO, [train_dir]), command, key)
+    def done() -> bool:
+        return _newer_than_checkpoints(eval_dir / EVAL_INFO, [train_dir])
+
+    return Job("eval", name, done, command, key, after)
 
 
-def speed_job(spec_path: Path, spec: dict, output: Path) -> Job:
+def speed_job(spec_path: Path, spec: dict, output: Path, after: tuple[str, ...] = ()) -> Job:
     """`lerobot_objectcentric.speed` on `spec` (written to `spec_path` when it runs), into `output`."""
 
     train_dirs = [Path(entry["train_dir"]) for entry in spec["policies"].values()]
@@ -147,7 +170,7 @@ def speed_job(spec_path: Path, spec: dict, output: Path) -> Job:
         spec_path.write_text(json.dumps(spec, indent=2))
         return [sys.executable, "-m", "lerobot_objectcentric.speed", str(spec_path), str(output)]
 
-    return Job("speed", "inference speed", done, command, "speed")
+    return Job("speed", "inference speed", done, command, "speed", after)
 
 
 def _format_s(seconds: float) -> str:
@@ -207,6 +230,34 @@ def _run(
         )
 
 
+def log_file(output_dir: Path, job: Job) -> Path:
+    """Where a job's command writes its stdout and stderr: `logs/<job name>.log` in the results folder."""
+    return output_dir / "logs" / (job.name.replace(" ", "_") + ".log")
+
+
+def reused_record(job: Job) -> dict:
+    return {"job": job.name, "kind": job.kind, "status": "reused"}
+
+
+def ran_record(job: Job, command: list[str], log_path: Path, output_dir: Path) -> dict:
+    """Check that a job that ran left its result, and append its record to `commands.jsonl`."""
+    if not job.done():
+        raise RuntimeError(
+            f"{job.name} exited normally but its result is missing or incomplete; see {log_path}"
+        )
+    record = {
+        "job": job.name,
+        "kind": job.kind,
+        "status": "ran",
+        "command": command,
+        "duration_s": round(job.duration_s, 1),
+        "log": str(log_path),
+    }
+    with open(output_dir / COMMAND_LOG, "a") as log:
+        log.write(json.dumps(record) + "\n")
+    return record
+
+
 def run_jobs(jobs: list[Job], output_dir: Path, env: dict[str, str]) -> list[dict]:
     """Run the jobs whose results are missing, in order, with a progress bar; return what happened to each.
 
@@ -221,32 +272,18 @@ def run_jobs(jobs: list[Job], output_dir: Path, env: dict[str, str]) -> list[dic
     for index, job in enumerate(jobs):
         if job.done():
             tqdm.write(f"[{index + 1}/{len(jobs)}] reuse {job.name}")
-            records.append({"job": job.name, "kind": job.kind, "status": "reused"})
+            records.append(reused_record(job))
             progress.update()
             continue
         command = job.command()
-        log_path = output_dir / "logs" / (job.name.replace(" ", "_") + ".log")
+        log_path = log_file(output_dir, job)
         tqdm.write(f"[{index + 1}/{len(jobs)}] run {job.name}: {' '.join(command)}")
         progress.set_description(job.name)
         start = time.perf_counter()
         _run(job, command, log_path, env, lambda line, eta=eta: progress.set_postfix_str(f"{eta} | {line}"))
         job.duration_s = time.perf_counter() - start
-        if not job.done():
-            raise RuntimeError(
-                f"{job.name} exited normally but its result is missing or incomplete; see {log_path}"
-            )
         finished.append(job)
-        record = {
-            "job": job.name,
-            "kind": job.kind,
-            "status": "ran",
-            "command": command,
-            "duration_s": round(job.duration_s, 1),
-            "log": str(log_path),
-        }
-        with open(output_dir / COMMAND_LOG, "a") as log:
-            log.write(json.dumps(record) + "\n")
-        records.append(record)
+        records.append(ran_record(job, command, log_path, output_dir))
         progress.update()
         pending = [j for j in jobs[index + 1 :] if not j.done()]
         eta = _time_left(pending, finished)

@@ -6,6 +6,7 @@ training and evaluation by the CLIs), including reuse of finished work and resum
 import dataclasses
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from lerobot_objectcentric.benchmark_jobs import (
     eval_job,
     train_job,
 )
+from lerobot_objectcentric.launchers import SlurmConfig, SubmititLauncher
 from lerobot_objectcentric.report import summarise
 
 
@@ -310,3 +312,109 @@ def test_demo_defaults_are_the_readme_main_job_and_stay_overridable(capsys):
     with pytest.raises(SystemExit) as exit_info:  # --help used to fail on the defaults passed as flags
         draccus.parse(DemoConfig, args=["--help"])
     assert exit_info.value.code == 0 and "--seeds" in capsys.readouterr().out
+
+
+def test_plan_gives_every_job_the_jobs_it_needs_and_multi_gpu_trainings_use_accelerate(tmp_path):
+    cfg = BenchmarkConfig(preset="paper", output_dir=str(tmp_path), seeds=[0, 1], train_gpus=4)
+    jobs = {job.name: job for job in plan(cfg)}
+    trainings = [name for name in jobs if name.startswith("train ")]
+    assert all(jobs[name].after == ("record 40 demos",) for name in trainings)
+    assert jobs["eval objectcentric_act_oracle_contact seed 1 variation 2"].after == (
+        "train objectcentric_act seed 1",
+    )
+    assert set(jobs["inference speed"].after) == set(trainings)
+    command = jobs["train act seed 0"].command()
+    assert Path(command[0]).name == "accelerate"
+    assert command[1:4] == ["launch", "--multi_gpu", "--num_processes=4"]
+    assert Path(command[4]).name == "lerobot-train"
+    with pytest.raises(ValueError, match="launcher must be one of"):
+        BenchmarkConfig(launcher="kubernetes")
+
+
+def _file_job(name: str, out: Path, after: tuple[str, ...] = (), fail: bool = False) -> Job:
+    """A job that writes `out/<name>` once the files of the jobs it needs exist (and fails when asked)."""
+    needs = [str(out / n) for n in after]
+    code = f"import pathlib, sys; assert all(pathlib.Path(p).exists() for p in {needs!r}); "
+    code += f"pathlib.Path({str(out / name)!r}).write_text('x'); sys.exit({int(fail)})"
+    return Job("eval", name, (out / name).exists, lambda: [sys.executable, "-c", code], after=after)
+
+
+@pytest.mark.slow  # each submitit job is a fresh Python that imports the plugin
+def test_submitit_launcher_runs_each_job_after_the_jobs_it_needs_and_reuses_results(tmp_path):
+    (tmp_path / "a").write_text("x")  # already done: reused
+    jobs = [
+        _file_job("a", tmp_path),
+        _file_job("b", tmp_path, after=("a",)),
+        _file_job("c", tmp_path, after=("a",)),
+        _file_job("d", tmp_path, after=("b", "c")),
+    ]
+    launcher = SubmititLauncher(SlurmConfig(poll_s=0.2), train_gpus=1, use_gpus=False, cluster="local")
+    records = launcher.run(jobs, tmp_path, {"OMP_NUM_THREADS": "1"})
+    assert [(r["job"], r["status"]) for r in records] == [
+        ("a", "reused"),
+        ("b", "ran"),
+        ("c", "ran"),
+        ("d", "ran"),
+    ]
+    ran = [json.loads(line)["job"] for line in (tmp_path / COMMAND_LOG).read_text().splitlines()]
+    assert sorted(ran) == ["b", "c", "d"] and ran[-1] == "d"
+    assert (tmp_path / "logs" / "d.log").read_text().startswith(sys.executable)
+    with pytest.raises(RuntimeError, match=r"e failed .*logs/e\.log"):
+        launcher.run([_file_job("e", tmp_path, fail=True)], tmp_path, {})
+
+
+def _result_files(out: Path) -> dict:
+    """What a benchmark run leaves that does not depend on when and where it ran."""
+    results = json.loads((out / "results.json").read_text())
+    table = [line for line in (out / "table.md").read_text().splitlines() if line.startswith("| ")]
+    return {
+        "summary": results["summary"],
+        "settings": {k: v for k, v in results["settings"].items() if k != "dataset"},
+        "table": table[: len(results["summary"]) + 2],  # the success rows (speed and durations differ)
+        "evaluations": {k: v["overall"]["pc_success"] for k, v in _eval_infos(out).items()},
+        "files": sorted(
+            str(p.relative_to(out))
+            for p in out.rglob("*")
+            if p.is_file() and "submitit" not in p.relative_to(out).parts
+        ),
+        "speed": sorted(json.loads((out / "speed.json").read_text())["policies"]),
+    }
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1800)  # two benchmark runs; each submitit job is a fresh Python
+def test_tiny_benchmark_through_submitit_gives_the_results_of_the_local_launcher(tmp_path):
+    dataset = tmp_path / "dataset"
+    kwargs = {"policies": ["objectcentric_act"], "variations": [1], "dataset_root": str(dataset)}
+    benchmark.run(_tiny(tmp_path / "local", **kwargs))
+    launcher = SubmititLauncher(SlurmConfig(poll_s=0.5), train_gpus=1, use_gpus=False, cluster="local")
+    results = benchmark.run(_tiny(tmp_path / "submitit", **kwargs), launcher=launcher)
+    assert [(r["kind"], r["status"]) for r in results["this_run"]] == [
+        ("record", "reused"),  # the dataset the local run recorded
+        ("train", "ran"),
+        ("eval", "ran"),
+        ("speed", "ran"),
+    ]
+    local, submitted = _result_files(tmp_path / "local"), _result_files(tmp_path / "submitit")
+    assert submitted == local
+    assert (tmp_path / "submitit" / "logs" / "submitit").is_dir()
+
+
+def test_slurm_resources_per_kind_of_job(tmp_path):
+    cfg = BenchmarkConfig(preset="paper", output_dir=str(tmp_path), seeds=[0], train_gpus=4)
+    jobs = {job.kind: job for job in plan(cfg)}
+    slurm = SlurmConfig(partition="gpu", gpus_per_job=2, cpus_per_job=6, time_min=90)
+    on_gpus = SubmititLauncher(slurm, train_gpus=4, use_gpus=True)
+    assert on_gpus._resources(jobs["train"]) == {
+        "name": "train_objectcentric_act_base_frame_seed_0",
+        "timeout_min": 90,
+        "cpus_per_task": 6,
+        "nodes": 1,
+        "tasks_per_node": 1,
+        "gpus_per_node": 4,
+        "slurm_partition": "gpu",
+    }
+    assert on_gpus._resources(jobs["eval"])["gpus_per_node"] == 2
+    assert "gpus_per_node" not in on_gpus._resources(jobs["record"])
+    on_cpus = SubmititLauncher(slurm, train_gpus=4, use_gpus=False)
+    assert all("gpus_per_node" not in on_cpus._resources(job) for job in jobs.values())

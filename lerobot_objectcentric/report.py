@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_objectcentric.benchmark_config import (
+    CONFIG_DIR,
     METHODS,
     TRAIN_ROBOT,
     BenchmarkConfig,
@@ -74,7 +75,7 @@ def relative_paths(value, out: Path):
         if prefix not in (".", ""):
             value = value.replace(prefix + os.sep, "").replace(prefix, ".")
     script_dir = str(Path(sys.executable).parent) + os.sep
-    return value.replace(script_dir, "")
+    return value.replace(script_dir, "").replace(str(CONFIG_DIR), "lerobot_objectcentric/configs")
 
 
 def _stats(values: list[float]) -> dict:

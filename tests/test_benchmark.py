@@ -375,7 +375,10 @@ def _result_files(out: Path) -> dict:
         "files": sorted(
             str(p.relative_to(out))
             for p in out.rglob("*")
-            if p.is_file() and "submitit" not in p.relative_to(out).parts
+            if p.is_file()
+            and "submitit" not in p.relative_to(out).parts
+            # The submitit run reuses the dataset the local run recorded, so only the local one logs it.
+            and not p.name.startswith("record_")
         ),
         "speed": sorted(json.loads((out / "speed.json").read_text())["policies"]),
     }

@@ -72,7 +72,14 @@ def test_full_observation_shapes_and_dtypes(full_env):
 
 @pytest.mark.parametrize("obs_type", ["clouds", "state"])
 def test_reduced_observation_types(obs_type):
-    env = DoorEnv(obs_type=obs_type, obs_contact_label=True, scene_num_points=512, **SMALL)
+    env = DoorEnv(
+        obs_type=obs_type,
+        obs_contact_label=True,
+        scene_num_points=512,
+        render_height=64,
+        render_width=64,
+        **SMALL,
+    )
     obs, info = env.reset(seed=0)
     obs, *_, info = env.step(hold(obs))
     assert env.observation_space.contains(obs)

@@ -18,7 +18,6 @@ other `--eval_robots`), `logs/`, `commands.jsonl`, `speed.json`,
 import itertools
 import json
 import logging
-import os
 
 import draccus
 
@@ -30,6 +29,7 @@ from lerobot_objectcentric.benchmark_config import (
     DemoConfig,
     Method,
     eval_name,
+    job_env,
     training_budget,
 )
 from lerobot_objectcentric.benchmark_jobs import Job, eval_job, record_job, speed_job, train_job
@@ -132,9 +132,7 @@ def run(cfg: BenchmarkConfig, launcher: Launcher | None = None) -> dict:
         launcher: Where the jobs run; default the one `cfg.launcher` names.
     """
     cfg.out.mkdir(parents=True, exist_ok=True)
-    env = {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    if cfg.settings.threads is not None:
-        env["OMP_NUM_THREADS"] = os.environ.get("OMP_NUM_THREADS", str(cfg.settings.threads))
+    env = job_env(cfg.settings)
     if launcher is None:
         launcher = make_launcher(cfg.launcher, cfg.slurm, cfg.train_gpus, cfg.device_name() != "cpu")
     this_run = [] if cfg.report_only else launcher.run(plan(cfg), cfg.out, env)

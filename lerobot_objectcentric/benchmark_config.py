@@ -1,6 +1,7 @@
 """Presets, methods and arguments of `lerobot-door-benchmark` (see `benchmark` for what it runs)."""
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,6 +45,15 @@ class Preset:
     eval_episode_length: int | None = None
     train_overrides: tuple[str, ...] = ()
     threads: int | None = None
+
+
+def job_env(preset: Preset) -> dict[str, str]:
+    """Environment variables the benchmark's subprocesses get on top of the caller's: headless rendering,
+    and the preset's thread count unless the caller set one."""
+    env = {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    if preset.threads is not None:
+        env["OMP_NUM_THREADS"] = os.environ.get("OMP_NUM_THREADS", str(preset.threads))
+    return env
 
 
 PRESETS = {

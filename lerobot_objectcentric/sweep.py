@@ -16,7 +16,6 @@ another arm than the Panda): `eval/<method>/seed<S>/<axis>/<cell>/`,
 """
 
 import logging
-import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,9 +25,11 @@ import numpy as np
 
 from gym_door import variations as v
 from gym_door.robots import ROBOTS
+from gym_door.start_pose import rotation_z
 from lerobot_objectcentric.benchmark import EVAL_SEED
-from lerobot_objectcentric.benchmark_config import METHODS, PRESETS, TRAIN_ROBOT, BenchmarkConfig
-from lerobot_objectcentric.benchmark_jobs import Job, eval_job, run_jobs
+from lerobot_objectcentric.benchmark_config import METHODS, PRESETS, TRAIN_ROBOT, BenchmarkConfig, job_env
+from lerobot_objectcentric.benchmark_jobs import Job, eval_job
+from lerobot_objectcentric.launchers import LocalLauncher
 
 DEFAULT_POLICIES = ["objectcentric_act", "objectcentric_act_base_frame", "act", "dp3"]
 
@@ -68,9 +69,7 @@ def door_scale_cells(scales: list[float]) -> list[Cell]:
 def camera_arc_position(angle_deg: float) -> np.ndarray:
     """The default camera turned by `angle_deg` about the vertical through its look-at point [m] (3,)."""
     lookat, xyz = np.asarray(v.DEFAULT_CAMERA_LOOKAT), np.asarray(v.DEFAULT_CAMERA_XYZ)
-    angle = np.deg2rad(angle_deg)
-    turn = np.array([[np.cos(angle), -np.sin(angle), 0.0], [np.sin(angle), np.cos(angle), 0.0], [0, 0, 1]])
-    return lookat + turn @ (xyz - lookat)
+    return lookat + rotation_z(np.deg2rad(angle_deg)) @ (xyz - lookat)
 
 
 def camera_arc_cells(angles_deg: list[float]) -> list[Cell]:
@@ -227,11 +226,8 @@ def run(cfg: SweepConfig) -> dict:
     from lerobot_objectcentric import sweep_report
 
     cfg.out.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    if PRESETS[cfg.preset].threads is not None:
-        env.setdefault("OMP_NUM_THREADS", str(PRESETS[cfg.preset].threads))
     if not cfg.report_only:
-        run_jobs(plan(cfg), cfg.out, env)
+        LocalLauncher().run(plan(cfg), cfg.out, job_env(PRESETS[cfg.preset]))
     results = sweep_report.write(cfg)
     print(f"Sweep results in {cfg.out.resolve()}")
     return results

@@ -5,7 +5,8 @@ Importing this package registers everything the plugin adds to LeRobot: the `doo
 dataset delta query of `dataset_patch` (LeRobot 0.6.1 converts whole rows; see there).
 """
 
-from lerobot_objectcentric import dataset_patch, env_config, processors  # noqa: F401
+from lerobot_objectcentric import env_config, processors  # noqa: F401
+from lerobot_objectcentric.hub import dataset_patch
 from lerobot_objectcentric.policies import dp3, objectcentric_act  # noqa: F401
 
 dataset_patch.apply()

@@ -14,10 +14,10 @@ import draccus
 import pytest
 from PIL import Image
 
-from lerobot_objectcentric import benchmark, benchmark_config
-from lerobot_objectcentric.benchmark import plan
-from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig, DemoConfig, training_budget
-from lerobot_objectcentric.benchmark_jobs import (
+from lerobot_objectcentric.benchmark import config as benchmark_config
+from lerobot_objectcentric.benchmark import run as benchmark
+from lerobot_objectcentric.benchmark.config import METHODS, BenchmarkConfig, DemoConfig, training_budget
+from lerobot_objectcentric.benchmark.jobs import (
     COMMAND_LOG,
     EVAL_INFO,
     Job,
@@ -26,8 +26,9 @@ from lerobot_objectcentric.benchmark_jobs import (
     eval_job,
     train_job,
 )
-from lerobot_objectcentric.launchers import SlurmConfig, SubmititLauncher
-from lerobot_objectcentric.report import summarise
+from lerobot_objectcentric.benchmark.launchers import SlurmConfig, SubmititLauncher
+from lerobot_objectcentric.benchmark.report import summarise
+from lerobot_objectcentric.benchmark.run import plan
 
 
 def _fake_checkpoint(train_dir: Path, step: int) -> Path:

@@ -185,7 +185,7 @@ def test_train_resume_finetune_and_eval_objectcentric_act(door_dataset, tmp_path
     # Contact-point error on a held-out, expert-driven episode (the benchmark command of the README).
     report = tmp_path / "contact_error.json"
     subprocess.run(
-        [str(BIN / "python"), "-m", "lerobot_objectcentric.contact_error", f"--policy_path={checkpoint}",
+        [str(BIN / "python"), "-m", "lerobot_objectcentric.benchmark.contact_error", f"--policy_path={checkpoint}",
          "--variations=[2]", "--episodes=1", "--stride=20", f"--output={report}"],
         env=os.environ, check=True, capture_output=True, timeout=600,
     )  # fmt: skip

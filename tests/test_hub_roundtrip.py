@@ -27,7 +27,7 @@ from pathlib import Path
 import pytest
 from hub_server.fixtures import HubServer, running_hub_server
 
-from lerobot_objectcentric.model_card import PAPER_TITLE
+from lerobot_objectcentric.hub.model_card import PAPER_TITLE
 
 BIN = Path(sys.executable).parent  # the console scripts of this environment
 DATASET_ID = "user/door_v1"

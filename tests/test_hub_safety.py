@@ -1,10 +1,10 @@
-"""`lerobot_objectcentric.hub_safety` without a Hub (the Hub path is exercised in `test_hub_roundtrip.py`)."""
+"""`lerobot_objectcentric.hub.safety` without a Hub (the Hub path is exercised in `test_hub_roundtrip.py`)."""
 
 import json
 
 import pytest
 
-from lerobot_objectcentric.hub_safety import (
+from lerobot_objectcentric.hub.safety import (
     UnsafeCheckpointError,
     VerifiedHubLoadMixin,
     check_processor_steps,

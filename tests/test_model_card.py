@@ -1,4 +1,4 @@
-"""`lerobot_objectcentric.model_card`: the card's content, the eval-results format, writing and pushing it."""
+"""`lerobot_objectcentric.hub.model_card`: the card's content, the eval-results format, writing and pushing it."""
 
 import json
 import subprocess
@@ -9,7 +9,7 @@ import pytest
 from huggingface_hub import ModelCard
 from lerobot.configs import FeatureType, PolicyFeature
 
-from lerobot_objectcentric.model_card import (
+from lerobot_objectcentric.hub.model_card import (
     EVAL_RESULTS_NAME,
     PAPER_TITLE,
     ObjectCentricModelCardMixin,
@@ -104,7 +104,7 @@ def test_mixin_replaces_lerobots_card_with_the_same_signature():
 PUSH_CARD = """
 import json, sys
 from huggingface_hub import HfApi, hf_hub_download
-from lerobot_objectcentric.model_card import push_model_card
+from lerobot_objectcentric.hub.model_card import push_model_card
 args = json.loads(sys.argv[1])
 api = HfApi()
 api.create_repo("user/oc")

@@ -4,10 +4,10 @@ import json
 import sys
 from pathlib import Path
 
-from lerobot_objectcentric import benchmark
-from lerobot_objectcentric.benchmark_config import METHODS, BenchmarkConfig
-from lerobot_objectcentric.benchmark_jobs import COMMAND_LOG, EVAL_INFO
-from lerobot_objectcentric.report import relative_paths
+from lerobot_objectcentric.benchmark import run as benchmark
+from lerobot_objectcentric.benchmark.config import METHODS, BenchmarkConfig
+from lerobot_objectcentric.benchmark.jobs import COMMAND_LOG, EVAL_INFO
+from lerobot_objectcentric.benchmark.report import relative_paths
 
 
 def test_relative_paths_strips_the_results_folder_and_the_script_folder(tmp_path):

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from gym_door import variations as v
-from lerobot_objectcentric import benchmark, sweep
-from lerobot_objectcentric.benchmark_config import BenchmarkConfig
-from lerobot_objectcentric.benchmark_jobs import COMMAND_LOG, EVAL_INFO
-from lerobot_objectcentric.sweep import GRIDS, SweepConfig, camera_arc_position
+from lerobot_objectcentric.benchmark import run as benchmark
+from lerobot_objectcentric.benchmark import sweep
+from lerobot_objectcentric.benchmark.config import BenchmarkConfig
+from lerobot_objectcentric.benchmark.jobs import COMMAND_LOG, EVAL_INFO
+from lerobot_objectcentric.benchmark.sweep import GRIDS, SweepConfig, camera_arc_position
 
 
 @pytest.mark.parametrize("grid", sorted(GRIDS))

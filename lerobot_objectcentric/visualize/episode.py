@@ -20,13 +20,13 @@ from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
 from gym_door import constants as c
 from gym_door.env import DoorEnv as GymDoorEnv
+from lerobot_objectcentric.benchmark.speed import load_policy_chain
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
 from lerobot_objectcentric.env_config import DoorEnv, DoorSceneConfig
 from lerobot_objectcentric.geometry import door_rotations
 from lerobot_objectcentric.policies.objectcentric_act.modeling_objectcentric_act import (
     contact_point_from_labels,
 )
-from lerobot_objectcentric.speed import load_policy_chain
 from lerobot_objectcentric.visualize.overlay import Camera
 
 CONTACT_POLICIES = ("objectcentric_act",)  # policies with a contact point; the others show trajectories

@@ -19,8 +19,8 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot.utils.import_utils import require_package
 from torch import Tensor, nn
 
-from lerobot_objectcentric.hub_safety import VerifiedHubLoadMixin
-from lerobot_objectcentric.model_card import ObjectCentricModelCardMixin
+from lerobot_objectcentric.hub.model_card import ObjectCentricModelCardMixin
+from lerobot_objectcentric.hub.safety import VerifiedHubLoadMixin
 from lerobot_objectcentric.models.dp3_encoder import DP3Encoder
 
 from .configuration_dp3 import DP3Config

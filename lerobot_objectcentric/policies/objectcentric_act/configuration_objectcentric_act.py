@@ -45,7 +45,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             paper, algorithm 3.2 line 6: the most confident point). The frame in training is the mean of the
             labelled points (~3 cm around the grasp point); argmax lands anywhere in that region, the weighted
             mean near its centre: measured on held-out door episodes, 4.8 vs 2.0 cm mean error for the same
-            checkpoint (`python -m lerobot_objectcentric.contact_error`, README).
+            checkpoint (`python -m lerobot_objectcentric.benchmark.contact_error`, README).
         contact_topk: Points averaged by "topk_mean".
         pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed
             per-point feature, the last the global feature.

@@ -35,8 +35,8 @@ from lerobot_objectcentric.geometry import (
     pose_from_contact_frame,
     pose_to_contact_frame,
 )
-from lerobot_objectcentric.hub_safety import VerifiedHubLoadMixin
-from lerobot_objectcentric.model_card import ObjectCentricModelCardMixin
+from lerobot_objectcentric.hub.model_card import ObjectCentricModelCardMixin
+from lerobot_objectcentric.hub.safety import VerifiedHubLoadMixin
 from lerobot_objectcentric.models.dp3_encoder import DP3Encoder
 from lerobot_objectcentric.models.pointnet import PointNetSegmentation, feature_transform_regularizer
 from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentric_act import (

@@ -26,10 +26,10 @@ import numpy as np
 from gym_door import variations as v
 from gym_door.robots import ROBOTS
 from gym_door.start_pose import rotation_z
-from lerobot_objectcentric.benchmark import EVAL_SEED
-from lerobot_objectcentric.benchmark_config import METHODS, PRESETS, TRAIN_ROBOT, BenchmarkConfig, job_env
-from lerobot_objectcentric.benchmark_jobs import Job, eval_job
-from lerobot_objectcentric.launchers import LocalLauncher
+from lerobot_objectcentric.benchmark.config import METHODS, PRESETS, TRAIN_ROBOT, BenchmarkConfig, job_env
+from lerobot_objectcentric.benchmark.jobs import Job, eval_job
+from lerobot_objectcentric.benchmark.launchers import LocalLauncher
+from lerobot_objectcentric.benchmark.run import EVAL_SEED
 
 DEFAULT_POLICIES = ["objectcentric_act", "objectcentric_act_base_frame", "act", "dp3"]
 
@@ -223,7 +223,7 @@ def plan(cfg: SweepConfig) -> list[Job]:
 
 def run(cfg: SweepConfig) -> dict:
     """Run (or resume) the sweep and write `sweep.json` and the figures; return the results."""
-    from lerobot_objectcentric import sweep_report
+    from lerobot_objectcentric.benchmark import sweep_report
 
     cfg.out.mkdir(parents=True, exist_ok=True)
     if not cfg.report_only:

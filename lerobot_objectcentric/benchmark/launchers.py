@@ -1,7 +1,7 @@
 """Where `lerobot-door-benchmark` runs its jobs: here, one after the other (`LocalLauncher`, the default), or
 as Slurm jobs through submitit (`SubmititLauncher`, `--launcher=slurm`).
 
-Both run the same commands (`benchmark_jobs.Job`), reuse the same finished results, and write the logs,
+Both run the same commands (`jobs.Job`), reuse the same finished results, and write the logs,
 `commands.jsonl` and every result into the same results folder, so a run can be started on one and resumed
 on the other. The submitit launcher submits a job once the jobs it needs (`Job.after`) are done and builds
 its command only then: a training that resumes, or the checkpoint an evaluation loads, depends on what is
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
-from lerobot_objectcentric.benchmark_jobs import Job, log_file, ran_record, reused_record, run_jobs
+from lerobot_objectcentric.benchmark.jobs import Job, log_file, ran_record, reused_record, run_jobs
 
 LAUNCHERS = ("local", "slurm")
 
@@ -51,13 +51,13 @@ class Launcher(Protocol):
             env: Environment variables to set for every command (on top of the environment it runs in).
 
         Returns:
-            One record per job, in the order of `jobs` (`benchmark_jobs.ran_record` / `reused_record`).
+            One record per job, in the order of `jobs` (`jobs.ran_record` / `reused_record`).
         """
         ...
 
 
 class LocalLauncher:
-    """Runs the jobs here, one after the other, with a progress bar (`benchmark_jobs.run_jobs`)."""
+    """Runs the jobs here, one after the other, with a progress bar (`jobs.run_jobs`)."""
 
     def run(self, jobs: list[Job], output_dir: Path, env: dict[str, str]) -> list[dict]:
         return run_jobs(jobs, output_dir, {**os.environ, **env})
@@ -87,7 +87,7 @@ class SubmititLauncher:
 
     Args:
         slurm: Resources per job.
-        train_gpus: GPUs of a training job (see `benchmark_jobs.train_launch`).
+        train_gpus: GPUs of a training job (see `jobs.train_launch`).
         use_gpus: False when the benchmark runs on the CPU: no job asks for GPUs.
         cluster: submitit cluster, "slurm" or "local".
     """

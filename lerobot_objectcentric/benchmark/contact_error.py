@@ -6,7 +6,7 @@ policy visits), and on every `stride`-th frame the policy's p* (through the same
 labelled points (section 3.1). Both p* rules are reported: "argmax" (the paper's) and "topk_mean".
 
 Usage:
-    python -m lerobot_objectcentric.contact_error --policy_path=CKPT/pretrained_model --episodes=20 \\
+    python -m lerobot_objectcentric.benchmark.contact_error --policy_path=CKPT/pretrained_model --episodes=20 \\
         --output=contact_error.json
 """
 
@@ -24,6 +24,7 @@ from lerobot.envs.utils import close_envs
 from tqdm import tqdm
 
 from gym_door.expert import DoorExpert
+from lerobot_objectcentric.benchmark.speed import load_policy
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
 from lerobot_objectcentric.env_config import DoorEnv
 from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentric_act import (
@@ -33,14 +34,13 @@ from lerobot_objectcentric.policies.objectcentric_act.modeling_objectcentric_act
     contact_point_from_labels,
     contact_point_from_scores,
 )
-from lerobot_objectcentric.speed import load_policy
 
 FIRST_SEED = 100_000  # the benchmark's evaluation seeds: never used for demonstrations
 
 
 @dataclass
 class ContactErrorConfig:
-    """Arguments of `python -m lerobot_objectcentric.contact_error`.
+    """Arguments of `python -m lerobot_objectcentric.benchmark.contact_error`.
 
     Args:
         policy_path: `pretrained_model` folder of an `objectcentric_act` checkpoint.

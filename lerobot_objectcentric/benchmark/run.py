@@ -1,10 +1,10 @@
 """`lerobot-door-benchmark`: the paper's Table 4-1 (spatial generalisation) and inference speed, in one command.
 
 Records (or reuses) the variation-1 demonstrations with `lerobot-door-record`, trains every method with
-`lerobot-train` on `lerobot_objectcentric/configs/<policy>_<preset>.json` for each seed, evaluates each
+`lerobot-train` on `configs/<policy>_<preset>.json` for each seed, evaluates each
 final checkpoint on door variations 1-4 with `lerobot-eval`, times every policy side by side (`speed.py`)
 and writes the results folder (`report.py`). Every step is a subprocess of LeRobot's or this plugin's console scripts, so the
-numbers are those a user gets from the same commands. Finished work is reused; see `benchmark_jobs`.
+numbers are those a user gets from the same commands. Finished work is reused; see `jobs`.
 
 `lerobot-door-demo` is the same orchestration with the `demo` selection: the `cpu` preset, only
 `objectcentric_act`, one seed.
@@ -21,8 +21,8 @@ import logging
 
 import draccus
 
-from lerobot_objectcentric import report
-from lerobot_objectcentric.benchmark_config import (
+from lerobot_objectcentric.benchmark import report
+from lerobot_objectcentric.benchmark.config import (
     METHODS,
     TRAIN_ROBOT,
     BenchmarkConfig,
@@ -32,8 +32,8 @@ from lerobot_objectcentric.benchmark_config import (
     job_env,
     training_budget,
 )
-from lerobot_objectcentric.benchmark_jobs import Job, eval_job, record_job, speed_job, train_job
-from lerobot_objectcentric.launchers import Launcher, make_launcher
+from lerobot_objectcentric.benchmark.jobs import Job, eval_job, record_job, speed_job, train_job
+from lerobot_objectcentric.benchmark.launchers import Launcher, make_launcher
 
 REPO_ID = "local/door_v1"
 EVAL_SEED = 100_000  # first evaluation episode seed: far from the demonstration seeds (0, 1, ...)

@@ -11,10 +11,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from lerobot_objectcentric.benchmark_config import METHODS, TRAIN_ROBOT
-from lerobot_objectcentric.benchmark_jobs import EVAL_INFO
-from lerobot_objectcentric.report import ARM_NAMES
-from lerobot_objectcentric.sweep import GRIDS, SweepConfig, cells
+from lerobot_objectcentric.benchmark.config import METHODS, TRAIN_ROBOT
+from lerobot_objectcentric.benchmark.jobs import EVAL_INFO
+from lerobot_objectcentric.benchmark.report import ARM_NAMES
+from lerobot_objectcentric.benchmark.sweep import GRIDS, SweepConfig, cells
 
 
 def collect(cfg: SweepConfig) -> dict:

@@ -157,7 +157,7 @@ def eval_job(
 
 
 def speed_job(spec_path: Path, spec: dict, output: Path, after: tuple[str, ...] = ()) -> Job:
-    """`lerobot_objectcentric.speed` on `spec` (written to `spec_path` when it runs), into `output`."""
+    """`lerobot_objectcentric.benchmark.speed` on `spec` (written to `spec_path` when it runs), into `output`."""
 
     train_dirs = [Path(entry["train_dir"]) for entry in spec["policies"].values()]
 
@@ -168,7 +168,7 @@ def speed_job(spec_path: Path, spec: dict, output: Path, after: tuple[str, ...] 
 
     def command() -> list[str]:
         spec_path.write_text(json.dumps(spec, indent=2))
-        return [sys.executable, "-m", "lerobot_objectcentric.speed", str(spec_path), str(output)]
+        return [sys.executable, "-m", "lerobot_objectcentric.benchmark.speed", str(spec_path), str(output)]
 
     return Job("speed", "inference speed", done, command, "speed", after)
 

@@ -1,4 +1,4 @@
-"""Presets, methods and arguments of `lerobot-door-benchmark` (see `benchmark` for what it runs)."""
+"""Presets, methods and arguments of `lerobot-door-benchmark` (see `run` for what it runs)."""
 
 import json
 import os
@@ -6,9 +6,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gym_door.robots import ROBOTS
-from lerobot_objectcentric.launchers import LAUNCHERS, SlurmConfig
+from lerobot_objectcentric.benchmark.launchers import LAUNCHERS, SlurmConfig
 
-CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+
+def _config_dir() -> Path:
+    """The training presets: installed beside the package by a wheel, the top-level `configs/` in a clone."""
+    package = Path(__file__).resolve().parents[1]
+    installed = package / "configs"
+    return installed if installed.is_dir() else package.parent / "configs"
+
+
+CONFIG_DIR = _config_dir()
 # The arm of the demonstrations (`lerobot-door-record`'s default): every method trains on it.
 TRAIN_ROBOT = "panda"
 

@@ -12,7 +12,7 @@ normalisation, ...) -> `select_action` -> postprocessor -> numpy action. Timed p
 - `control_steps_per_s` = n_action_steps / (chunk_ms + (n_action_steps - 1) step_ms): the control rate
   the policy sustains when its chunk is executed as `lerobot-eval` executes it.
 
-Usage: `python -m lerobot_objectcentric.speed SPEC.json OUT.json`, SPEC as written by the benchmark:
+Usage: `python -m lerobot_objectcentric.benchmark.speed SPEC.json OUT.json`, SPEC as written by the benchmark:
 `{"device": "cpu", "policies": {name: {"train_dir": ..., "env": {DoorEnv fields}, "policy": {overrides}}}}`.
 """
 
@@ -33,7 +33,7 @@ from lerobot.policies.factory import make_policy, make_pre_post_processors
 from lerobot.utils.constants import ACTION
 
 import lerobot_objectcentric  # noqa: F401  (registers the policies, processor steps and the door env)
-from lerobot_objectcentric.benchmark_jobs import policy_path
+from lerobot_objectcentric.benchmark.jobs import policy_path
 from lerobot_objectcentric.env_config import DoorEnv
 from lerobot_objectcentric.record import TASK
 
@@ -171,7 +171,7 @@ def measure(spec: dict, num_observations: int = 5) -> dict:
 
 def main() -> None:
     if len(sys.argv) != 3:
-        raise SystemExit("usage: python -m lerobot_objectcentric.speed SPEC.json OUT.json")
+        raise SystemExit("usage: python -m lerobot_objectcentric.benchmark.speed SPEC.json OUT.json")
     spec = json.loads(Path(sys.argv[1]).read_text())
     Path(sys.argv[2]).write_text(json.dumps(measure(spec), indent=2))
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_objectcentric.benchmark_config import (
+from lerobot_objectcentric.benchmark.config import (
     CONFIG_DIR,
     METHODS,
     TRAIN_ROBOT,
@@ -26,7 +26,7 @@ from lerobot_objectcentric.benchmark_config import (
     eval_name,
     training_budget,
 )
-from lerobot_objectcentric.benchmark_jobs import COMMAND_LOG, EVAL_INFO
+from lerobot_objectcentric.benchmark.jobs import COMMAND_LOG, EVAL_INFO
 
 # The paper's Table 4-1 (average %) and section 4.2 (ours per variation).
 PAPER = {
@@ -75,7 +75,7 @@ def relative_paths(value, out: Path):
         if prefix not in (".", ""):
             value = value.replace(prefix + os.sep, "").replace(prefix, ".")
     script_dir = str(Path(sys.executable).parent) + os.sep
-    return value.replace(script_dir, "").replace(str(CONFIG_DIR), "lerobot_objectcentric/configs")
+    return value.replace(script_dir, "").replace(str(CONFIG_DIR), "configs")
 
 
 def _stats(values: list[float]) -> dict:

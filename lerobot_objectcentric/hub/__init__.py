@@ -1,0 +1,1 @@
+"""Hub side: model cards, verified checkpoint loading and the LeRobot dataset back-port."""

@@ -275,8 +275,18 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(tmp_path
         s["chunk_ms"] > 0 and s["control_steps_per_s"] > 0 for s in results["speed"]["policies"].values()
     )
     ran = [json.loads(line) for line in (out / COMMAND_LOG).read_text().splitlines()]
-    assert [r["kind"] for r in ran] == ["record", "train", "eval", "eval", "train", "eval", "eval", "speed"]
-    assert ran[1]["command"][0].endswith("lerobot-train") and ran[3]["command"][0].endswith("lerobot-eval")
+    assert [r["kind"] for r in ran] == [
+        *("record", "record"),
+        *("train", "curves", "eval", "eval") * 2,
+        "speed",
+    ]
+    assert ran[2]["command"][0].endswith("lerobot-train") and ran[4]["command"][0].endswith("lerobot-eval")
+    # The held-out demos have their own seeds; each training has its curves, listed in results.json.
+    assert "--seed=50000" in ran[1]["command"] and "--seed=0" in ran[0]["command"]
+    assert results["curves"] == ["curves/act_seed0.png", "curves/dp3_seed0.png"]
+    for method in ("act", "dp3"):
+        numbers = json.loads((out / f"curves/{method}_seed0.json").read_text())
+        assert list(numbers["validation"]) == ["2"] and numbers["validation_frames"] > 0
 
     # A second run launches nothing.
     mtimes = {p: p.stat().st_mtime for p in out.glob(f"eval/**/{EVAL_INFO}")}
@@ -293,7 +303,9 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(tmp_path
     statuses = {r["job"]: r["status"] for r in resumed["this_run"]}
     assert statuses == {
         "record 2 demos": "reused",
+        "record 1 validation demos": "reused",
         "train dp3 seed 0": "ran",
+        "curves dp3 seed 0": "ran",
         "eval dp3 seed 0 variation 1": "ran",
     }
     train_command = next(r["command"] for r in resumed["this_run"] if r["kind"] == "train")
@@ -324,6 +336,7 @@ def test_plan_gives_every_job_the_jobs_it_needs_and_multi_gpu_trainings_use_acce
         "train objectcentric_act seed 1",
     )
     assert set(jobs["inference speed"].after) == set(trainings)
+    assert jobs["curves act seed 1"].after == ("train act seed 1", "record 3 validation demos")
     command = jobs["train act seed 0"].command()
     assert Path(command[0]).name == "accelerate"
     assert command[1:4] == ["launch", "--multi_gpu", "--num_processes=4"]

@@ -36,6 +36,7 @@ class Preset:
         episode_length: Control steps per recorded episode, None = the env's default (paper: T = 180).
         eval_episode_length: Control steps per evaluation episode, None = the env's default.
         train_overrides: Extra `lerobot-train` flags (the `tiny` preset's few steps).
+        val_demos: Held-out demonstrations (recorded with other seeds) for the validation curves; 0 = none.
         threads: `OMP_NUM_THREADS` of every subprocess unless already set, None = the libraries' default.
             On 2 cores, 2 torch threads next to the data-loader or env workers oversubscribe the CPU and
             OpenMP's waiting makes a training step 5-10x slower than with 1 thread (measured: DP3 cpu
@@ -52,6 +53,7 @@ class Preset:
     episode_length: int | None = None
     eval_episode_length: int | None = None
     train_overrides: tuple[str, ...] = ()
+    val_demos: int = 3
     threads: int | None = None
 
 
@@ -71,7 +73,7 @@ PRESETS = {
     "tiny": Preset(
         "cpu", 2, 1, (0,), "cpu", 1, 1, episode_length=60, eval_episode_length=15,
         train_overrides=("--steps=2", "--save_freq=2", "--log_freq=1", "--batch_size=2", "--num_workers=0"),
-        threads=1,
+        val_demos=1, threads=1,
     ),
 }  # fmt: skip
 
@@ -200,6 +202,14 @@ class BenchmarkConfig:
     @property
     def dataset(self) -> Path:
         return Path(self.dataset_root) if self.dataset_root else self.out / "dataset"
+
+    @property
+    def val_dataset(self) -> Path:
+        """Held-out demonstrations of the training curves (always in the results folder)."""
+        return self.out / "val_dataset"
+
+    def curves_file(self, method: Method, seed: int) -> Path:
+        return self.out / "curves" / f"{method.name}_seed{seed}.png"
 
     def seed_list(self) -> list[int]:
         return list(self.seeds) if self.seeds is not None else list(self.settings.seeds)

@@ -38,7 +38,7 @@ class Job:
     """One step of the benchmark.
 
     Args:
-        kind: "record", "train", "eval" or "speed" (progress estimates average durations per kind).
+        kind: "record", "train", "curves", "eval" or "speed" (progress estimates average durations per kind).
         name: What the progress display prints, e.g. "train act seed 1".
         done: True when the job's result exists and can be reused.
         command: The command that produces the result from the current state on disk (fresh or resumed).
@@ -62,7 +62,7 @@ def dataset_episodes(root: Path) -> int:
     return json.loads(info.read_text())["total_episodes"] if info.exists() else 0
 
 
-def record_job(root: Path, repo_id: str, num_demos: int, args: list[str]) -> Job:
+def record_job(root: Path, repo_id: str, num_demos: int, args: list[str], name: str | None = None) -> Job:
     """Record demonstrations until the dataset at `root` holds `num_demos` episodes (appending to it)."""
 
     def command() -> list[str]:
@@ -75,7 +75,8 @@ def record_job(root: Path, repo_id: str, num_demos: int, args: list[str]) -> Job
             *args,
         ]
 
-    return Job("record", f"record {num_demos} demos", lambda: dataset_episodes(root) >= num_demos, command)
+    name = name or f"record {num_demos} demos"
+    return Job("record", name, lambda: dataset_episodes(root) >= num_demos, command)
 
 
 def _last_checkpoint(train_dir: Path) -> Path:
@@ -154,6 +155,27 @@ def eval_job(
         return _newer_than_checkpoints(eval_dir / EVAL_INFO, [train_dir])
 
     return Job("eval", name, done, command, key, after)
+
+
+def curves_job(
+    name: str, train_dir: Path, train_log: Path, output: Path, args: list[str], after: tuple[str, ...] = ()
+) -> Job:
+    """Training curves (`lerobot_objectcentric.visualize.curves`) of the training in `train_dir`: the loss
+    terms of its log `train_log` against validation on held-out demos (`args`), into `output` (PNG + JSON)."""
+
+    def command() -> list[str]:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        return [
+            sys.executable,
+            "-m",
+            "lerobot_objectcentric.visualize.curves",
+            f"--train_dir={train_dir}",
+            f"--train_log={train_log}",
+            *args,
+            f"--output={output}",
+        ]
+
+    return Job("curves", name, lambda: _newer_than_checkpoints(output, [train_dir]), command, "curves", after)
 
 
 def speed_job(spec_path: Path, spec: dict, output: Path, after: tuple[str, ...] = ()) -> Job:

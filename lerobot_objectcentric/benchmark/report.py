@@ -168,6 +168,7 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
         "summary": summary,  # on the training arm, as before `eval_robots`
         "summary_by_robot": by_robot,
         "speed": json.loads(speed.read_text()) if speed.exists() else None,
+        "curves": sorted(str(p) for p in (cfg.out / "curves").glob("*.png")),
         "paper": {"table_4_1": PAPER, "inference_fps": PAPER_FPS},
         "commands": [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else [],
         "this_run": this_run,

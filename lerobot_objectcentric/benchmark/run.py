@@ -32,11 +32,21 @@ from lerobot_objectcentric.benchmark.config import (
     job_env,
     training_budget,
 )
-from lerobot_objectcentric.benchmark.jobs import Job, eval_job, record_job, speed_job, train_job
+from lerobot_objectcentric.benchmark.jobs import (
+    Job,
+    curves_job,
+    eval_job,
+    log_file,
+    record_job,
+    speed_job,
+    train_job,
+)
 from lerobot_objectcentric.benchmark.launchers import Launcher, make_launcher
 
 REPO_ID = "local/door_v1"
+VAL_REPO_ID = "local/door_val"
 EVAL_SEED = 100_000  # first evaluation episode seed: far from the demonstration seeds (0, 1, ...)
+VAL_SEED = 50_000  # first held-out demonstration seed: neither a training demo's nor an evaluation's
 
 
 def _train_args(cfg: BenchmarkConfig, method: Method, seed: int) -> list[str]:
@@ -74,8 +84,9 @@ def _eval_args(cfg: BenchmarkConfig, method: Method, variation: int, robot: str 
 
 
 def plan(cfg: BenchmarkConfig) -> list[Job]:
-    """Every job of the run, in order: record; per trained method and seed, the training and then the
-    evaluations of its checkpoint (so results come in while the run goes on); the speed measurement."""
+    """Every job of the run, in order: record the demos and the held-out demos; per trained method and seed,
+    the training, its curves and then the evaluations of its checkpoint (so results come in while the run
+    goes on); the speed measurement."""
     settings = cfg.settings
     methods = [METHODS[name] for name in cfg.policies]
     record_args = ["--seed=0", "--variation=1", f"--num_workers={settings.record_workers}"]
@@ -83,6 +94,11 @@ def plan(cfg: BenchmarkConfig) -> list[Job]:
         record_args.append(f"--episode_length={settings.episode_length}")
     record = record_job(cfg.dataset, REPO_ID, settings.num_demos, record_args)
     jobs, trainings = [record], []
+    if settings.val_demos:
+        val_args = [f"--seed={VAL_SEED}", *record_args[1:]]
+        name = f"record {settings.val_demos} validation demos"
+        val_record = record_job(cfg.val_dataset, VAL_REPO_ID, settings.val_demos, val_args, name)
+        jobs.append(val_record)
     trained = [m for m in METHODS.values() if any((x.trained_as or x.name) == m.name for x in methods)]
     for method in trained:
         steps = training_budget(cfg, method)["steps"]
@@ -94,6 +110,16 @@ def plan(cfg: BenchmarkConfig) -> list[Job]:
             )
             jobs.append(train)
             trainings.append(train.name)
+            if settings.val_demos:
+                val = [
+                    f"--val_repo_id={VAL_REPO_ID}",
+                    f"--val_root={cfg.val_dataset}",
+                    f"--device={cfg.device_name()}",
+                ]
+                name = f"curves {method.name} seed {seed}"
+                output = cfg.curves_file(method, seed)
+                after = (train.name, val_record.name)
+                jobs.append(curves_job(name, train_dir, log_file(cfg.out, train), output, val, after))
             for evaluated in [m for m in methods if (m.trained_as or m.name) == method.name]:
                 for robot, variation in itertools.product(cfg.eval_robots, cfg.variations):
                     name = f"eval {eval_name(evaluated.name, seed, variation, robot)}"

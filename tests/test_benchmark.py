@@ -408,7 +408,9 @@ def test_tiny_benchmark_through_submitit_gives_the_results_of_the_local_launcher
     results = benchmark.run(_tiny(tmp_path / "submitit", **kwargs), launcher=launcher)
     assert [(r["kind"], r["status"]) for r in results["this_run"]] == [
         ("record", "reused"),  # the dataset the local run recorded
+        ("record", "ran"),  # the held-out demos live in each results folder
         ("train", "ran"),
+        ("curves", "ran"),
         ("eval", "ran"),
         ("speed", "ran"),
     ]

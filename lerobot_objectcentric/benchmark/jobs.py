@@ -228,11 +228,17 @@ def _last_progress_line(log_path: Path) -> str:
     return lines[-1][:70] if lines else ""
 
 
-def _run(
-    job: Job, command: list[str], log_path: Path, env: dict[str, str], show: Callable[[str], None]
-) -> None:
-    """Run `command` with its output in `log_path`, passing its newest progress line to `show` as it goes."""
+def run_logged(
+    name: str,
+    command: list[str],
+    log_path: Path,
+    env: dict[str, str],
+    show: Callable[[str], None] | None = None,
+) -> float:
+    """Run `command` (job `name`) with its output in `log_path`, passing its newest progress line to `show`
+    as it goes; return its duration [s]. Used by both launchers (inside a submitit job too)."""
     log_path.parent.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
     with open(log_path, "w") as log:
         log.write(" ".join(command) + "\n\n")
         log.flush()
@@ -240,7 +246,8 @@ def _run(
         try:
             while process.poll() is None:
                 time.sleep(2.0)
-                show(_last_progress_line(log_path))
+                if show is not None:
+                    show(_last_progress_line(log_path))
         finally:
             if process.poll() is None:  # interrupted: stop the child too, its checkpoints stay on disk
                 process.terminate()
@@ -248,8 +255,9 @@ def _run(
     if process.returncode != 0:
         tail = "".join(log_path.read_text().splitlines(keepends=True)[-30:])
         raise RuntimeError(
-            f"{job.name} failed (exit code {process.returncode}); log {log_path}, last lines:\n{tail}"
+            f"{name} failed (exit code {process.returncode}); log {log_path}, last lines:\n{tail}"
         )
+    return time.perf_counter() - start
 
 
 def log_file(output_dir: Path, job: Job) -> Path:
@@ -301,9 +309,11 @@ def run_jobs(jobs: list[Job], output_dir: Path, env: dict[str, str]) -> list[dic
         log_path = log_file(output_dir, job)
         tqdm.write(f"[{index + 1}/{len(jobs)}] run {job.name}: {' '.join(command)}")
         progress.set_description(job.name)
-        start = time.perf_counter()
-        _run(job, command, log_path, env, lambda line, eta=eta: progress.set_postfix_str(f"{eta} | {line}"))
-        job.duration_s = time.perf_counter() - start
+
+        def show(line: str, eta: str = eta) -> None:
+            progress.set_postfix_str(f"{eta} | {line}")
+
+        job.duration_s = run_logged(job.name, command, log_path, env, show)
         finished.append(job)
         records.append(ran_record(job, command, log_path, output_dir))
         progress.update()

@@ -10,13 +10,19 @@ on disk at that moment. Independent jobs (the trainings of the seeds, the evalua
 
 import logging
 import os
-import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
-from lerobot_objectcentric.benchmark.jobs import Job, log_file, ran_record, reused_record, run_jobs
+from lerobot_objectcentric.benchmark.jobs import (
+    Job,
+    log_file,
+    ran_record,
+    reused_record,
+    run_jobs,
+    run_logged,
+)
 
 LAUNCHERS = ("local", "slurm")
 
@@ -63,22 +69,9 @@ class LocalLauncher:
         return run_jobs(jobs, output_dir, {**os.environ, **env})
 
 
-def run_command(command: list[str], log_path: Path, env: dict[str, str]) -> float:
-    """Run `command` with its output in `log_path` (inside a submitit job); return its duration [s]."""
-    log_path.parent.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    with open(log_path, "w") as log:
-        log.write(" ".join(command) + "\n\n")
-        log.flush()
-        returncode = subprocess.run(
-            command, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, **env}, check=False
-        ).returncode
-    if returncode != 0:
-        tail = "".join(log_path.read_text().splitlines(keepends=True)[-30:])
-        raise RuntimeError(
-            f"{command[0]} failed (exit code {returncode}); log {log_path}, last lines:\n{tail}"
-        )
-    return time.perf_counter() - start
+def run_command(name: str, command: list[str], log_path: Path, env: dict[str, str]) -> float:
+    """`jobs.run_logged` inside a submitit job, in that job's environment plus `env`."""
+    return run_logged(name, command, log_path, {**os.environ, **env})
 
 
 class SubmititLauncher:
@@ -132,7 +125,7 @@ class SubmititLauncher:
                     # One executor per job: parameters set for one job must not carry over to the next.
                     executor = submitit.AutoExecutor(output_dir / "logs" / "submitit", cluster=self.cluster)
                     executor.update_parameters(**self._resources(job))
-                    submitted = executor.submit(run_command, command, log_path, env)
+                    submitted = executor.submit(run_command, job.name, command, log_path, env)
                     logging.info("submitted %s as job %s: %s", job.name, submitted.job_id, " ".join(command))
                     running[job.name] = (job, submitted, command, log_path)
             if not running:

@@ -20,6 +20,9 @@ _WORLD_UP = np.array([0.0, 0.0, 1.0])
 # Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
 _FACE_SLAB_WIDTH = 0.01
 _MAX_REFINEMENTS = 10
+# Shortest tail [m] beyond the panel that counts as the handle (bars stick out 8-10 cm, a panel is 1-4 cm
+# thick): with no tail this long, the handle is out of view and cannot sign the normal.
+_MIN_HANDLE_TAIL = 0.03
 
 
 def matrix_to_rot6d(matrix: Tensor) -> Tensor:
@@ -156,10 +159,17 @@ def _validate_door_cloud(points: np.ndarray) -> np.ndarray:
 
 
 def _towards_handle(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """`normal` signed to point from the bulk of the points (the panel) to their far tail (the handle)."""
+    """`normal` signed to point from the bulk of the points (the panel) to their far tail (the handle).
+
+    With no tail of `_MIN_HANDLE_TAIL` on either side (the arm hides the handle), it points towards the
+    robot's base at the origin instead: the face that carries the handle is the one the robot opens.
+    """
     projection = points @ normal
-    box_centre = 0.5 * (projection.max() + projection.min())
-    return -normal if np.median(projection) > box_centre else normal
+    median = np.median(projection)
+    ahead, behind = projection.max() - median, median - projection.min()
+    if max(ahead, behind) < _MIN_HANDLE_TAIL:
+        return normal if points.mean(axis=0) @ normal <= 0.0 else -normal
+    return normal if ahead >= behind else -normal
 
 
 def _panel_normal(footprint: np.ndarray) -> np.ndarray:
@@ -200,7 +210,8 @@ def door_rotation_from_points(points: np.ndarray) -> np.ndarray:
       floor plane (principal axis, refined on the densest 1 cm slab until it converges onto the panel
       face). Signed so that X points from the bulk of the points (the panel, median along X) to the far
       tail (the handle bar sticking out 8-10 cm): the centre of the box lies on the +X side of the
-      median. With the handle out of view the sign is undetermined.
+      median. With the handle out of view (no point 3 cm beyond the panel) X points towards the robot's
+      base at the origin, the side the handle is on in every placement of the task.
     - Y = Z x X. Deviation: the paper writes `Y = X x Z`, which with columns (X, Y, Z) is left-handed
       (det -1); `Y = Z x X` keeps `R_door` in SO(3).
 

@@ -230,6 +230,26 @@ def test_door_frame_is_equivariant_under_motions_about_vertical(seed, angle, off
     np.testing.assert_allclose(moved, motion @ door_rotation_from_points(cloud), atol=1e-6)
 
 
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=SEEDS,
+    x=st.floats(0.45, 0.65),
+    y=st.floats(-0.3, 0.3),
+    yaw_deg=st.floats(-30.0, 30.0),
+    view=st.sampled_from(["all", "front", "oblique"]),
+)
+def test_door_frame_with_the_handle_hidden_faces_the_robot(seed, x, y, yaw_deg, view):
+    """The arm can hide the whole handle; the panel alone then signs X towards the robot at the origin,
+    which in every placement of the knob ranges is the handle's side."""
+    rng = np.random.default_rng(seed)
+    door = synthetic_door(rng, view)
+    panel = door[door[:, 0] <= 0.021]  # the handle starts at the face, at most 2 cm in front of the centre
+    true_door = yaw(np.pi + np.deg2rad(yaw_deg))  # X, out of the handle face, points back at the robot
+    cloud = (panel - panel.mean(axis=0)) @ true_door.T + np.array([x, y, 0.45])
+    cloud = resample_points(cloud, 1024) + rng.normal(0.0, 5e-4, size=(1024, 3))
+    assert angle_between_deg(door_rotation_from_points(cloud), true_door) < 2.0
+
+
 def test_door_frame_of_a_flat_panel_without_thickness():
     """A zero-thickness front face (footprint = a segment) still gives its normal, handle side positive."""
     rng = np.random.default_rng(0)

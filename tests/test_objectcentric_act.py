@@ -271,6 +271,7 @@ def test_predicted_chunk_moves_with_the_scene(overrides):
         [motion @ scene[OBS_STATE][:3] + translation, matrix_to_rot6d(state_rotation), scene[OBS_STATE][9:]]
     )
     chunk = postprocessor(policy.predict_action_chunk(preprocessor(scene)))[0]
+    policy.reset()  # another episode: the moved scene must not inherit the first one's tracked p*
     moved_chunk = postprocessor(policy.predict_action_chunk(preprocessor(moved)))[0]
 
     torch.testing.assert_close(moved_chunk[:, :3], chunk[:, :3] @ motion.T + translation, atol=1e-4, rtol=0)
@@ -295,6 +296,25 @@ def test_temporal_ensembling_predicts_every_step():
     first = policy.predict_action_chunk(obs)[0, 0]
     torch.testing.assert_close(policy.select_action(obs)[0], first)
     assert policy.select_action(obs).shape == (1, 10)
+
+
+@pytest.mark.parametrize("tracking", [True, False])
+def test_tracked_contact_point_survives_a_hidden_handle(tracking):
+    """With the handle hidden (no confident point) the tracker keeps the last good p*; without it, p* jumps
+    to the best panel point. Scores are set by hand: random weights have no notion of a handle."""
+    policy, preprocessor, _ = make_policy(seed=4, contact_tracking=tracking)
+    scene = door_scene(torch.Generator().manual_seed(5), 0.1, torch.tensor([0.6, 0.0, 0.5]))
+    obs = preprocessor(observation(scene))
+    visible = torch.where(scene[OBS_CONTACT_LABEL] > 0, 0.0, -9.0)[None]  # log-probabilities
+    hidden = torch.full_like(visible, -5.0)
+    hidden[0, 0] = -2.0  # a panel point, at probability 0.14
+    scores = iter([visible, hidden])
+    policy._contact_scores = lambda normalized: next(scores)
+    seen = policy.predict_action_chunk(obs)
+    after = policy.predict_action_chunk(obs)
+    assert torch.equal(seen, after) == tracking
+    policy.reset()
+    assert policy._contact_track is None
 
 
 def test_save_and_load_round_trip_gives_identical_outputs(tmp_path):
@@ -388,6 +408,9 @@ def test_wrong_action_dimension_is_a_clear_error():
     [
         ({"contact_source": "gt"}, "contact_source"),
         ({"contact_point_mode": "mean"}, "contact_point_mode"),
+        ({"contact_confidence": 1.0}, "contact_confidence"),
+        ({"tracking_grasp_width": 0.0}, "tracking_grasp_width"),
+        ({"tracking_attach_radius": -0.1}, "tracking_attach_radius"),
         ({"n_action_steps": CHUNK + 1}, "n_action_steps"),
         ({"crop_box": [[0.0, 0.0, 0.0]]}, "crop_box"),
         ({"scheduler_decay_steps": 10, "scheduler_warmup_steps": 10}, "scheduler_warmup_steps"),

@@ -47,6 +47,14 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             mean near its centre: measured on held-out door episodes, 4.8 vs 2.0 cm mean error for the same
             checkpoint (`python -m lerobot_objectcentric.benchmark.contact_error`, README).
         contact_topk: Points averaged by "topk_mean".
+        contact_tracking: Carry p* through occlusions of the handle at inference (`contact_tracking`, an
+            addition to the paper): hold the estimate with the most confident points while the door is still,
+            move it with the gripper once the gripper has closed on it. With the camera behind the arm (arc
+            -30 deg) the arm hides the handle and per-step estimates drift off it (README).
+        contact_confidence: Contact probability a point needs to count as confident for the tracker.
+        tracking_grasp_width: Gripper opening [m] below which a gripper near p* holds the handle (the bar is
+            2.4 cm thick: a gripper closed on it reads 1.4-1.9 cm).
+        tracking_attach_radius: Largest distance [m] between the closing gripper and p* that counts as a grasp.
         pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed
             per-point feature, the last the global feature.
         pointnet_head_widths: PointNet segmentation-head widths before the 2-class output (Qi et al. 2017).
@@ -107,6 +115,10 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     contact_source: str = "predicted"
     contact_point_mode: str = "topk_mean"
     contact_topk: int = 8
+    contact_tracking: bool = True
+    contact_confidence: float = 0.5
+    tracking_grasp_width: float = 0.03
+    tracking_attach_radius: float = 0.06
 
     # PointNet contact segmentation.
     pointnet_widths: tuple[int, ...] = (64, 128, 512, 2048)
@@ -182,6 +194,11 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             )
         if not 1 <= self.contact_topk <= self.num_points:
             raise ValueError(f"`contact_topk` must be in [1, num_points], got {self.contact_topk}.")
+        if not 0.0 < self.contact_confidence < 1.0:
+            raise ValueError(f"`contact_confidence` must be in (0, 1), got {self.contact_confidence}.")
+        for name in ("tracking_grasp_width", "tracking_attach_radius"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"`{name}` must be > 0 [m], got {getattr(self, name)}.")
         if self.crop_box is not None and [len(corner) for corner in self.crop_box] != [3, 3]:
             raise ValueError(
                 f"`crop_box` must be [[x_min, y_min, z_min], [x_max, y_max, z_max]], got {self.crop_box}."

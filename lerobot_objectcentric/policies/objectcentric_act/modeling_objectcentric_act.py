@@ -29,6 +29,7 @@ from torch import Tensor, nn
 from torch.func import functional_call
 
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
+from lerobot_objectcentric.contact_tracking import ContactTrack, track_contact_point
 from lerobot_objectcentric.geometry import (
     door_rotations,
     normalize_cloud,
@@ -81,7 +82,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         ]
 
     def reset(self):
-        """Clear the action queue (or the temporal ensemble); call at every environment reset."""
+        """Clear the action queue (or the temporal ensemble) and the tracked p*; call at every env reset."""
+        self._contact_track: ContactTrack | None = None
         if self.config.temporal_ensemble_coeff is not None:
             self.temporal_ensembler.reset()
         else:
@@ -110,7 +112,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         rotation = self.door_rotation(batch)
         normalized = normalize_cloud(points, rotation)
         if self.config.use_object_frame:
-            contact_point = self._contact_point(batch, normalized)
+            contact_point = self._contact_point(batch, normalized, track=True)
         else:
             contact_point = points.new_zeros(points.shape[0], 3)
         state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
@@ -119,8 +121,9 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
 
     @torch.no_grad()
     def predict_contact_point(self, batch: dict[str, Tensor]) -> Tensor:
-        """Contact point p* (B, 3) in the base frame at inference: from labels with `contact_source="oracle"`,
-        else from the PointNet's scores by `contact_point_mode` (algorithm 3.2, line 6)."""
+        """Contact point p* (B, 3) in the base frame of this observation alone: from labels with
+        `contact_source="oracle"`, else from the PointNet's scores by `contact_point_mode` (algorithm 3.2,
+        line 6). Chunks use the tracked p* (`contact_tracking`), which also depends on earlier steps."""
         self.eval()
         return self._contact_point(batch, normalize_cloud(batch[OBS_POINT_CLOUD], self.door_rotation(batch)))
 
@@ -172,13 +175,26 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
     def _contact_scores(self, normalized: Tensor) -> Tensor:
         return self._infer("segmentation", normalized)[0][..., 1].float()
 
-    def _contact_point(self, batch: dict[str, Tensor], normalized: Tensor) -> Tensor:
+    def _contact_point(self, batch: dict[str, Tensor], normalized: Tensor, track: bool = False) -> Tensor:
+        """p* of the batch; with `track`, the episode's tracked p* (`contact_tracking`), updated by it."""
         points = batch[OBS_POINT_CLOUD]
         if self.config.contact_source == "oracle":
             return contact_point_from_labels(points, _contact_labels(batch))
-        return contact_point_from_scores(
-            points, self._contact_scores(normalized), self.config.contact_point_mode, self.config.contact_topk
+        scores = self._contact_scores(normalized)
+        candidate = contact_point_from_scores(
+            points, scores, self.config.contact_point_mode, self.config.contact_topk
         )
+        if not (track and self.config.contact_tracking):
+            return candidate
+        self._contact_track = track_contact_point(
+            self._contact_track,
+            candidate,
+            (scores.exp() >= self.config.contact_confidence).sum(dim=1),
+            batch[OBS_STATE],
+            self.config.tracking_grasp_width,
+            self.config.tracking_attach_radius,
+        )
+        return self._contact_track.point
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """Training loss of algorithm 3.1: weighted pose MSE + beta KL in A_t, plus the segmentation loss.

@@ -1,0 +1,87 @@
+"""Keeping the contact point p* while the arm hides the handle (an inference-time addition to the paper).
+
+The paper re-estimates p* from every observation. With the camera behind the arm (e.g. the default camera
+turned 30 deg towards the robot), the approaching gripper hides the handle bar: within a few control steps
+no door point is a confident contact any more, and the PointNet's best guess lands on the panel 6-26 cm
+away. The door, though, only moves when the gripper holds its handle, so p* can be carried through the
+occlusion:
+
+- Before the grasp the door is still: p* is the estimate made with the most confident points seen so far;
+  a new estimate replaces it only when it rests on at least as many (the handle is at least as visible).
+- Once the gripper has closed (opening below `grasp_width`) within `attach_radius` of p*, p* moves rigidly
+  with the gripper, whose pose the state gives exactly; it is released when the gripper opens again, and
+  then re-acquired from the cloud.
+
+All functions are pure: the policy keeps the returned `ContactTrack` between calls and drops it at reset.
+"""
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from lerobot_objectcentric.geometry import rot6d_to_matrix
+
+
+@dataclass(frozen=True)
+class ContactTrack:
+    """The tracked contact point of a batch of episodes.
+
+    Attributes:
+        point: (B, 3) p* in the base frame [m].
+        evidence: (B,) confident points of the estimate `point` came from (0 after a release).
+        attached: (B,) whether p* moves with the gripper.
+        offset: (B, 3) p* in the gripper frame while attached [m].
+    """
+
+    point: Tensor
+    evidence: Tensor
+    attached: Tensor
+    offset: Tensor
+
+
+def track_contact_point(
+    track: ContactTrack | None,
+    candidate: Tensor,
+    confident: Tensor,
+    gripper_pose: Tensor,
+    grasp_width: float,
+    attach_radius: float,
+) -> ContactTrack:
+    """One step of the contact-point tracker.
+
+    Args:
+        track: The previous step's track, or None at the first step of an episode (or a new batch size).
+        candidate: (B, 3) this observation's p* from the PointNet [m].
+        confident: (B,) number of door points whose contact probability passes the confidence threshold.
+        gripper_pose: (B, 10) the state: gripper position, rot6d and opening in the base frame [m].
+        grasp_width: Opening [m] below which the gripper counts as closed on the handle.
+        attach_radius: Largest distance [m] between p* and the gripper at which a closing gripper holds it.
+
+    Returns:
+        The new track; its `point` is the p* to use.
+    """
+    if candidate.ndim != 2 or candidate.shape[-1] != 3:
+        raise ValueError(f"candidate must be (B, 3), got {tuple(candidate.shape)}")
+    if confident.shape != candidate.shape[:1] or gripper_pose.shape != (candidate.shape[0], 10):
+        raise ValueError(
+            f"confident must be ({candidate.shape[0]},) and gripper_pose ({candidate.shape[0]}, 10), got "
+            f"{tuple(confident.shape)} and {tuple(gripper_pose.shape)}"
+        )
+    if track is None or track.point.shape != candidate.shape:
+        no = torch.zeros(candidate.shape[0], dtype=torch.bool, device=candidate.device)
+        return ContactTrack(candidate, confident, no, torch.zeros_like(candidate))
+    position, rotation = gripper_pose[:, :3], rot6d_to_matrix(gripper_pose[:, 3:9])
+    closed = gripper_pose[:, 9] < grasp_width
+    released = track.attached & ~closed
+    evidence = torch.where(released, torch.zeros_like(track.evidence), track.evidence)
+    grasps = ~track.attached & closed & ((track.point - position).norm(dim=-1) < attach_radius)
+    attached = (track.attached & closed) | grasps
+    # p* in the gripper frame, fixed at the step the gripper closes on it.
+    new_offset = (rotation.transpose(-1, -2) @ (track.point - position).unsqueeze(-1)).squeeze(-1)
+    offset = torch.where(grasps[:, None], new_offset, track.offset)
+    held = position + (rotation @ offset.unsqueeze(-1)).squeeze(-1)
+    better = ~attached & (confident >= evidence.clamp_min(1))
+    point = torch.where(attached[:, None], held, torch.where(better[:, None], candidate, track.point))
+    evidence = torch.where(better, confident, evidence)
+    return ContactTrack(point, evidence, attached, offset)

@@ -1,0 +1,124 @@
+"""The contact-point tracker: hold through occlusions, follow the gripper that holds the handle, release."""
+
+import math
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lerobot_objectcentric.contact_tracking import track_contact_point
+from lerobot_objectcentric.geometry import matrix_to_rot6d
+
+GRASP_WIDTH, RADIUS = 0.03, 0.06
+
+
+def rot_z(angle: float) -> torch.Tensor:
+    c, s = math.cos(angle), math.sin(angle)
+    return torch.tensor([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def gripper(position, rotation=None, width: float = 0.085) -> torch.Tensor:
+    """(1, 10) state of a gripper at `position` [m] with `rotation` (default identity) and opening `width`."""
+    rotation = torch.eye(3) if rotation is None else rotation
+    return torch.cat([torch.tensor(position), matrix_to_rot6d(rotation), torch.tensor([width])])[None]
+
+
+def step(track, candidate, confident, state):
+    return track_contact_point(
+        track, torch.tensor([candidate]), torch.tensor([confident]), state, GRASP_WIDTH, RADIUS
+    )
+
+
+FAR = gripper([0.0, 0.0, 0.6])
+
+
+def test_first_step_takes_the_estimate():
+    track = step(None, [0.5, 0.1, 0.4], 0, FAR)
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.1, 0.4]]))
+    assert not track.attached.any()
+
+
+def test_estimates_with_fewer_confident_points_are_held_off():
+    track = step(None, [0.5, 0.1, 0.4], 8, FAR)
+    for confident in (7, 1, 0):  # the arm covers more and more of the handle
+        track = step(track, [0.5, 0.16, 0.4], confident, FAR)
+        torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.1, 0.4]]))
+    track = step(track, [0.5, 0.12, 0.4], 9, FAR)  # the handle is back in full view
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.12, 0.4]]))
+
+
+def test_an_estimate_without_any_confident_point_never_replaces_one():
+    track = step(None, [0.5, 0.1, 0.4], 0, FAR)
+    track = step(track, [0.3, 0.3, 0.3], 0, FAR)
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.1, 0.4]]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    angle=st.floats(-math.pi, math.pi),
+    move=st.tuples(*[st.floats(-0.3, 0.3)] * 3),
+)
+def test_a_held_handle_moves_rigidly_with_the_gripper(angle, move):
+    p_star = [0.5, 0.1, 0.4]
+    track = step(None, p_star, 6, FAR)
+    track = step(track, [0.9, 0.9, 0.9], 0, gripper([0.51, 0.1, 0.41], width=0.018))  # closes on the handle
+    assert track.attached.all()
+    torch.testing.assert_close(track.point, torch.tensor([p_star]))
+
+    rotation, position = rot_z(angle), torch.tensor([0.51, 0.1, 0.41]) + torch.tensor(move)
+    track = step(track, [0.9, 0.9, 0.9], 9, gripper(position.tolist(), rotation, width=0.018))
+    expected = position + rotation @ (torch.tensor(p_star) - torch.tensor([0.51, 0.1, 0.41]))
+    torch.testing.assert_close(track.point[0], expected, atol=1e-6, rtol=0)
+
+
+def test_a_gripper_closing_away_from_the_handle_holds_nothing():
+    track = step(None, [0.5, 0.1, 0.4], 6, FAR)
+    track = step(track, [0.5, 0.1, 0.4], 6, gripper([0.5, 0.2, 0.4], width=0.0))
+    assert not track.attached.any()
+
+
+def test_opening_the_gripper_releases_and_reacquires_from_the_cloud():
+    track = step(None, [0.5, 0.1, 0.4], 8, FAR)
+    track = step(track, [0.5, 0.1, 0.4], 0, gripper([0.5, 0.1, 0.4], width=0.018))
+    track = step(track, [0.5, 0.1, 0.4], 0, gripper([0.6, 0.2, 0.4], width=0.018))  # pulls the door
+    torch.testing.assert_close(track.point, torch.tensor([[0.6, 0.2, 0.4]]))
+    track = step(track, [0.7, 0.3, 0.4], 0, gripper([0.6, 0.2, 0.4], width=0.05))  # lets go
+    assert not track.attached.any()
+    torch.testing.assert_close(track.point, torch.tensor([[0.6, 0.2, 0.4]]))
+    track = step(track, [0.61, 0.21, 0.4], 2, gripper([0.5, 0.0, 0.5]))  # fewer points than before: taken
+    torch.testing.assert_close(track.point, torch.tensor([[0.61, 0.21, 0.4]]))
+
+
+def test_batch_rows_are_tracked_independently():
+    states = torch.cat([FAR, gripper([0.5, 0.1, 0.4], width=0.018)])
+    track = track_contact_point(
+        None, torch.tensor([[0.5, 0.1, 0.4]] * 2), torch.tensor([5, 5]), states, GRASP_WIDTH, RADIUS
+    )
+    track = track_contact_point(
+        track, torch.tensor([[0.2, 0.2, 0.2]] * 2), torch.tensor([9, 9]), states, GRASP_WIDTH, RADIUS
+    )
+    assert track.attached.tolist() == [False, True]
+    torch.testing.assert_close(track.point, torch.tensor([[0.2, 0.2, 0.2], [0.5, 0.1, 0.4]]))
+
+
+def test_a_new_batch_size_starts_a_new_track():
+    track = step(None, [0.5, 0.1, 0.4], 8, FAR)
+    states = torch.cat([FAR, FAR])
+    new = track_contact_point(
+        track, torch.tensor([[0.2, 0.2, 0.2]] * 2), torch.tensor([0, 0]), states, GRASP_WIDTH, RADIUS
+    )
+    torch.testing.assert_close(new.point, torch.tensor([[0.2, 0.2, 0.2]] * 2))
+
+
+@pytest.mark.parametrize(
+    ("candidate", "confident", "state", "match"),
+    [
+        (torch.zeros(3), torch.zeros(1), FAR, "candidate"),
+        (torch.zeros(1, 3), torch.zeros(2), FAR, "confident"),
+        (torch.zeros(1, 3), torch.zeros(1), torch.zeros(1, 9), "gripper_pose"),
+    ],
+)
+def test_bad_shapes_are_clear_errors(candidate, confident, state, match):
+    with pytest.raises(ValueError, match=match):
+        track_contact_point(None, candidate, confident, state, GRASP_WIDTH, RADIUS)

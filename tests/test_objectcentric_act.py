@@ -313,8 +313,9 @@ def test_tracked_contact_point_survives_a_hidden_handle(tracking):
     seen = policy.predict_action_chunk(obs)
     after = policy.predict_action_chunk(obs)
     assert torch.equal(seen, after) == tracking
+    assert (policy.tracked_contact_point is not None) == tracking
     policy.reset()
-    assert policy._contact_track is None
+    assert policy.tracked_contact_point is None
 
 
 def test_save_and_load_round_trip_gives_identical_outputs(tmp_path):

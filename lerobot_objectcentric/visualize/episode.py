@@ -141,6 +141,9 @@ def policy_episode(checkpoint: Path, env_cfg: DoorEnv, seed: int, device: str = 
                     queue = _action_queue(policy)
                     new_chunk = queue is None or len(queue) == 0
                     action = policy.select_action(batch)
+                    tracked = getattr(policy, "tracked_contact_point", None)
+                    if "contact_point" in view and tracked is not None:
+                        view["contact_point"] = tracked[0].cpu().numpy()  # the p* the policy acted on
                     if new_chunk:
                         queued = [] if queue is None else list(queue)
                         chunk = np.concatenate([to_action(a) for a in [action, *queued]])

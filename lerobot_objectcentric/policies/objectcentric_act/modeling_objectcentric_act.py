@@ -127,6 +127,12 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         self.eval()
         return self._contact_point(batch, normalize_cloud(batch[OBS_POINT_CLOUD], self.door_rotation(batch)))
 
+    @property
+    def tracked_contact_point(self) -> Tensor | None:
+        """The tracked p* (B, 3) the last chunk used (`contact_tracking`), or None before the first chunk of
+        an episode and without tracking."""
+        return None if self._contact_track is None else self._contact_track.point
+
     @torch.no_grad()
     def contact_scores(self, batch: dict[str, Tensor]) -> Tensor:
         """Per-point contact log-probabilities (B, N) of the PointNet on the door-normalised cloud."""

@@ -8,9 +8,11 @@ occlusion:
 
 - Before the grasp the door is still: p* is the estimate made with the most confident points seen so far;
   a new estimate replaces it only when it rests on at least as many (the handle is at least as visible).
+  While no estimate has had a confident point (a door the PointNet is unsure of from the start), p* is
+  the per-step estimate, as in the paper.
 - Once the gripper has closed (opening below `grasp_width`) within `attach_radius` of p*, p* moves rigidly
-  with the gripper, whose pose the state gives exactly; it is released when the gripper opens again, and
-  then re-acquired from the cloud.
+  with the gripper, whose pose the state gives exactly; it is released where the gripper opens again, and
+  the next estimate with a confident point takes over.
 
 All functions are pure: the policy keeps the returned `ContactTrack` between calls and drops it at reset.
 """
@@ -29,7 +31,7 @@ class ContactTrack:
 
     Attributes:
         point: (B, 3) p* in the base frame [m].
-        evidence: (B,) confident points of the estimate `point` came from (0 after a release).
+        evidence: (B,) confident points of the estimate `point` came from (1 after a release).
         attached: (B,) whether p* moves with the gripper.
         offset: (B, 3) p* in the gripper frame while attached [m].
     """
@@ -74,14 +76,16 @@ def track_contact_point(
     position, rotation = gripper_pose[:, :3], rot6d_to_matrix(gripper_pose[:, 3:9])
     closed = gripper_pose[:, 9] < grasp_width
     released = track.attached & ~closed
-    evidence = torch.where(released, torch.zeros_like(track.evidence), track.evidence)
+    # Where the gripper let go is known exactly: any estimate with a confident point may replace it.
+    evidence = torch.where(released, torch.ones_like(track.evidence), track.evidence)
     grasps = ~track.attached & closed & ((track.point - position).norm(dim=-1) < attach_radius)
     attached = (track.attached & closed) | grasps
     # p* in the gripper frame, fixed at the step the gripper closes on it.
     new_offset = (rotation.transpose(-1, -2) @ (track.point - position).unsqueeze(-1)).squeeze(-1)
     offset = torch.where(grasps[:, None], new_offset, track.offset)
     held = position + (rotation @ offset.unsqueeze(-1)).squeeze(-1)
-    better = ~attached & (confident >= evidence.clamp_min(1))
+    # Until some estimate rests on a confident point (evidence 0), p* follows the per-step estimate.
+    better = ~attached & (confident >= evidence)
     point = torch.where(attached[:, None], held, torch.where(better[:, None], candidate, track.point))
     evidence = torch.where(better, confident, evidence)
     return ContactTrack(point, evidence, attached, offset)

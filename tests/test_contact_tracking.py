@@ -48,10 +48,14 @@ def test_estimates_with_fewer_confident_points_are_held_off():
     torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.12, 0.4]]))
 
 
-def test_an_estimate_without_any_confident_point_never_replaces_one():
+def test_without_any_confident_point_yet_the_per_step_estimate_is_followed():
+    """A door the PointNet is unsure of from the first step: no estimate is better evidence than another."""
     track = step(None, [0.5, 0.1, 0.4], 0, FAR)
-    track = step(track, [0.3, 0.3, 0.3], 0, FAR)
-    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.1, 0.4]]))
+    track = step(track, [0.52, 0.12, 0.4], 0, FAR)
+    torch.testing.assert_close(track.point, torch.tensor([[0.52, 0.12, 0.4]]))
+    track = step(track, [0.53, 0.12, 0.4], 2, FAR)
+    track = step(track, [0.3, 0.3, 0.3], 0, FAR)  # then the arm hides the handle: held
+    torch.testing.assert_close(track.point, torch.tensor([[0.53, 0.12, 0.4]]))
 
 
 @settings(max_examples=40, deadline=None)

@@ -42,6 +42,22 @@ class ContactTrack:
     offset: Tensor
 
 
+def confident_mean(points: Tensor, probabilities: Tensor, confident: Tensor, topk: int) -> Tensor:
+    """Probability-weighted mean of each cloud's `max(topk, confident)` most probable points (B, 3) [m].
+
+    The tracker's estimate: with `confident <= topk` it is `topk_mean`; a well-seen handle can have 40
+    confident points along its bar, and the top `topk` of those, all near probability 1, are an arbitrary
+    subset that lands up to 4 cm to one side, which holding the estimate would then keep.
+
+    Args:
+        points: (B, N, 3) cloud [m]. probabilities: (B, N) contact probabilities.
+        confident: (B,) number of confident points per cloud. topk: fewest points averaged.
+    """
+    rank = probabilities.argsort(dim=1, descending=True).argsort(dim=1)
+    weights = probabilities * (rank < confident.clamp_min(topk)[:, None])
+    return (weights.unsqueeze(-1) * points).sum(dim=1) / weights.sum(dim=1, keepdim=True).clamp_min(1e-12)
+
+
 def track_contact_point(
     track: ContactTrack | None,
     candidate: Tensor,

@@ -7,8 +7,11 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lerobot_objectcentric.contact_tracking import track_contact_point
+from lerobot_objectcentric.contact_tracking import confident_mean, track_contact_point
 from lerobot_objectcentric.geometry import matrix_to_rot6d
+from lerobot_objectcentric.policies.objectcentric_act.modeling_objectcentric_act import (
+    contact_point_from_scores,
+)
 
 GRASP_WIDTH, RADIUS = 0.03, 0.06
 
@@ -126,3 +129,16 @@ def test_a_new_batch_size_starts_a_new_track():
 def test_bad_shapes_are_clear_errors(candidate, confident, state, match):
     with pytest.raises(ValueError, match=match):
         track_contact_point(None, candidate, confident, state, GRASP_WIDTH, RADIUS)
+
+
+def test_confident_mean_is_topk_mean_with_few_confident_points_and_averages_all_of_many():
+    generator = torch.Generator().manual_seed(0)
+    points = torch.rand(2, 64, 3, generator=generator)
+    probabilities = torch.rand(2, 64, generator=generator) * 0.4
+    probabilities[1, :40] = 0.99  # a well-seen bar: 40 confident points
+    confident = (probabilities >= 0.5).sum(dim=1)
+    mean = confident_mean(points, probabilities, confident, topk=8)
+    torch.testing.assert_close(
+        mean[0], contact_point_from_scores(points[:1], probabilities[:1].log(), "topk_mean", 8)[0]
+    )
+    torch.testing.assert_close(mean[1], points[1, :40].mean(dim=0))

@@ -29,7 +29,7 @@ from torch import Tensor, nn
 from torch.func import functional_call
 
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
-from lerobot_objectcentric.contact_tracking import ContactTrack, track_contact_point
+from lerobot_objectcentric.contact_tracking import ContactTrack, confident_mean, track_contact_point
 from lerobot_objectcentric.geometry import (
     door_rotations,
     normalize_cloud,
@@ -187,15 +187,19 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         if self.config.contact_source == "oracle":
             return contact_point_from_labels(points, _contact_labels(batch))
         scores = self._contact_scores(normalized)
-        candidate = contact_point_from_scores(
-            points, scores, self.config.contact_point_mode, self.config.contact_topk
-        )
+        mode, topk = self.config.contact_point_mode, self.config.contact_topk
         if not (track and self.config.contact_tracking):
-            return candidate
+            return contact_point_from_scores(points, scores, mode, topk)
+        probabilities = scores.exp()
+        confident = (probabilities >= self.config.contact_confidence).sum(dim=1)
+        if mode == "topk_mean":
+            candidate = confident_mean(points, probabilities, confident, topk)
+        else:
+            candidate = contact_point_from_scores(points, scores, mode, topk)
         self._contact_track = track_contact_point(
             self._contact_track,
             candidate,
-            (scores.exp() >= self.config.contact_confidence).sum(dim=1),
+            confident,
             batch[OBS_STATE],
             self.config.tracking_grasp_width,
             self.config.tracking_attach_radius,

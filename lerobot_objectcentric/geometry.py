@@ -20,9 +20,10 @@ _WORLD_UP = np.array([0.0, 0.0, 1.0])
 # Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
 _FACE_SLAB_WIDTH = 0.01
 _MAX_REFINEMENTS = 10
-# Shortest tail [m] beyond the panel that counts as the handle (bars stick out 8-10 cm, a panel is 1-4 cm
-# thick): with no tail this long, the handle is out of view and cannot sign the normal.
-_MIN_HANDLE_TAIL = 0.03
+# Shortest tail [m] beyond the panel face that counts as the handle: longer than a panel is thick (1-4 cm,
+# which a seen free edge adds behind the face), shorter than a bar sticks out (8-10 cm). With no tail this
+# long the handle is out of view and cannot sign the normal.
+_MIN_HANDLE_TAIL = 0.05
 
 
 def matrix_to_rot6d(matrix: Tensor) -> Tensor:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import torch
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from gym_door import rotations as np_rotations
@@ -238,6 +238,7 @@ def test_door_frame_is_equivariant_under_motions_about_vertical(seed, angle, off
     yaw_deg=st.floats(-30.0, 30.0),
     view=st.sampled_from(["all", "front", "oblique"]),
 )
+@example(seed=2, x=0.5, y=0.0, yaw_deg=0.0, view="oblique")  # a 3.6 cm panel with its free edge in view
 def test_door_frame_with_the_handle_hidden_faces_the_robot(seed, x, y, yaw_deg, view):
     """The arm can hide the whole handle; the panel alone then signs X towards the robot at the origin,
     which in every placement of the knob ranges is the handle's side."""

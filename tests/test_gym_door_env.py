@@ -206,6 +206,30 @@ def test_bad_knobs_raise_value_error(kwargs, match):
         DoorEnv(**kwargs)
 
 
+@pytest.mark.parametrize("robot", ARMS)
+def test_a_door_placed_through_the_arm_is_rejected(robot):
+    """The knob ranges' corner nearest the robot puts the panel through the arm at home."""
+    with pytest.raises(ValueError, match=r"door_xy=\(0.45, 0.3\), door_yaw_deg=-30.0 .*overlaps the arm"):
+        DoorEnv(obs_type="state", robot=robot, door_xy=(0.45, 0.3), door_yaw_deg=-30.0)
+    # Without the placement noise the nominal placement alone is checked; it still overlaps.
+    with pytest.raises(ValueError, match="the closed door overlaps the arm"):
+        DoorEnv(obs_type="state", robot=robot, door_xy=(0.45, 0.3), door_yaw_deg=-30.0, placement_noise=False)
+    # 15 cm further from that corner the door is clear.
+    DoorEnv(obs_type="state", robot=robot, door_xy=(0.45, 0.15), door_yaw_deg=-30.0).close()
+
+
+def test_placement_extremes_are_the_nominal_and_the_noise_box_corners():
+    placement = v.DoorPlacement(door_xy=(0.5, 0.1), door_yaw_deg=10.0)
+    extremes = v.placement_extremes(placement)
+    assert len(extremes) == 9 and len({(*xy, yaw) for xy, yaw in extremes}) == 9
+    np.testing.assert_allclose(extremes[0][0], (0.5, 0.1))
+    assert extremes[0][1] == pytest.approx(np.deg2rad(10.0))
+    for xy, yaw in extremes[1:]:
+        np.testing.assert_allclose(np.abs(xy - (0.5, 0.1)), v.XY_NOISE)
+        assert abs(yaw - np.deg2rad(10.0)) == pytest.approx(np.deg2rad(v.YAW_NOISE_DEG))
+    assert len(v.placement_extremes(placement, noise=False)) == 1
+
+
 def test_lerobot_configs_refuse_an_unknown_robot():
     from lerobot_objectcentric.env_config import DoorEnv as DoorEnvConfig
 

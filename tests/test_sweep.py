@@ -57,8 +57,23 @@ def test_config_raises_error_naming_bad_value(kwargs, match):
 def test_plan_evaluates_every_cell_of_every_method_with_its_env_flags(tmp_path):
     cfg = SweepConfig(benchmark_dir=str(tmp_path), policies=["objectcentric_act", "act"])
     jobs = sweep.plan(cfg)
-    assert len(jobs) == 2 * sum(len(c) for c in sweep.cells(cfg).values())
+    # The cpu grid's one placement with the door through the arm is not evaluated.
+    assert len(jobs) == 2 * (sum(len(c) for c in sweep.cells(cfg).values()) - 1)
     assert len({j.name for j in jobs}) == len(jobs)
+    assert not any("x+0.45_y+0.3_yaw-30" in j.name for j in jobs)
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5e"])
+def test_a_placement_through_the_arm_is_marked_rejected_not_missing(tmp_path, robot):
+    cfg = SweepConfig(benchmark_dir=str(tmp_path), policies=["act"], robot=robot, axes=["placement"])
+    rejected = [c.name for c in sweep.cells(cfg)["placement"] if sweep.rejection(robot, c) is not None]
+    assert rejected == ["x+0.45_y+0.3_yaw-30"]
+    results = sweep.run(dataclasses.replace(cfg, report_only=True))
+    rows = {r["cell"]: r for r in results["methods"]["act"]["placement"]}
+    assert rows["x+0.45_y+0.3_yaw-30"]["pc_success"] is None
+    assert "overlaps the arm" in rows["x+0.45_y+0.3_yaw-30"]["rejected"]
+    assert len(results["missing"]) == len(sweep.cells(cfg)["placement"]) - 1
+    assert (cfg.out / "placement_map_act.png").stat().st_size > 0
 
 
 def test_sweep_on_the_ur5e_evaluates_every_cell_with_the_arm_into_its_own_folder(tmp_path):

@@ -20,6 +20,9 @@ OBS_TYPES = ("full", "clouds", "state")
 CLOUD_BOUND = 5.0  # [m] every rendered geom is closer than this to the base
 START_POSE_DRAWS = 50  # draws of a reachable start pose at reset before giving up
 GRASP_OFFSET_RANGE = 0.02  # [m] the grasp point is drawn uniformly within +-this along the bar, per episode
+DOOR_ARM_TOLERANCE = (
+    0.001  # [m] deepest door-arm penetration at home that counts as touching, not overlapping
+)
 
 
 class DoorEnv(gym.Env):
@@ -150,6 +153,7 @@ class DoorEnv(gym.Env):
         self._gripper_ctrl = self.model.actuator(c.GRIPPER_ACTUATOR).id
         self._hinge_qpos = self.model.joint(c.HINGE_JOINT).qposadr[0]
         self._door_geoms = np.array([self.model.geom(g).id for g in c.DOOR_GEOMS])
+        self._check_door_clears_arm()
         self._camera_id = self.model.camera(c.CAMERA).id
         self._renderer: CameraRenderer | None = None
         self._frame: np.ndarray | None = None
@@ -160,6 +164,26 @@ class DoorEnv(gym.Env):
         low = np.concatenate([WORKSPACE_LOW, -np.ones(6), [0.0]]).astype(np.float32)
         high = np.concatenate([WORKSPACE_HIGH, np.ones(6), [c.GRIPPER_MAX_WIDTH]]).astype(np.float32)
         self.action_space = spaces.Box(low, high, dtype=np.float32)
+
+    def _check_door_clears_arm(self) -> None:
+        """Reject a placement whose closed door cuts through the arm at its home pose.
+
+        The knob ranges are a box; in its corner nearest the robot (x small, y large, yaw negative) the
+        panel runs from the handle back through the arm. Episodes there start in interpenetration and the
+        arm is jammed, so they measure nothing. Checked at the corners of the placement noise too.
+        """
+        home = np.asarray(self.arm.home_qpos, dtype=np.float64)
+        for xy, yaw in v.placement_extremes(self.placement, self.placement_noise):
+            scene.place_door(self.model, xy, yaw)
+            depth = scene.door_arm_overlap(self.model, self._arm_qpos, home)
+            if depth > DOOR_ARM_TOLERANCE:
+                noise = " with its placement noise" if self.placement_noise else ""
+                raise ValueError(
+                    f"door_xy={self.placement.door_xy}, door_yaw_deg={self.placement.door_yaw_deg} "
+                    f"(door_scale={self.door_scale}, robot={self.arm.name!r}): the closed door{noise} "
+                    f"overlaps the arm at its home pose by {100 * depth:.1f} cm. Move the door away from the "
+                    "robot (larger x, smaller y or a larger yaw)."
+                )
 
     def _make_observation_space(self) -> spaces.Dict:
         def cloud(n: int) -> spaces.Box:

@@ -100,6 +100,35 @@ def place_door(model: mujoco.MjModel, handle_xy: np.ndarray, yaw: float) -> None
     body.quat[:] = [np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)]
 
 
+def door_arm_overlap(model: mujoco.MjModel, arm_qpos_adr: np.ndarray, arm_qpos: np.ndarray) -> float:
+    """Deepest penetration [m] between the door (frame, panel, handle) and the arm at `arm_qpos`; 0 if clear.
+
+    Evaluated on a scratch `MjData` with the door closed where `place_door` last put it, so a placement
+    that puts the door through the arm (the corner of the knob ranges nearest the robot) is found before
+    any episode runs in it.
+    """
+    data = mujoco.MjData(model)
+    data.qpos[arm_qpos_adr] = arm_qpos
+    mujoco.mj_forward(model, data)
+    root = model.body(c.DOOR_ROOT_BODY).id
+    door = {b for b in range(model.nbody) if b == root or _has_ancestor(model, b, root)}
+    deepest = 0.0
+    for contact in data.contact[: data.ncon]:
+        bodies = model.geom_bodyid[contact.geom1], model.geom_bodyid[contact.geom2]
+        # One side on the door, the other on the robot (the world body holds only the floor).
+        if (bodies[0] in door) != (bodies[1] in door) and 0 not in bodies:
+            deepest = max(deepest, -float(contact.dist))
+    return deepest
+
+
+def _has_ancestor(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
+    while body > 0:
+        body = int(model.body_parentid[body])
+        if body == ancestor:
+            return True
+    return False
+
+
 def camera_quat(xyz: np.ndarray, lookat: np.ndarray) -> np.ndarray:
     """Quaternion (w, x, y, z) of a MuJoCo camera at `xyz` looking at `lookat` with +Z world up.
 

@@ -90,6 +90,23 @@ def resolve_placement(
     return DoorPlacement(door_xy=(float(xy[0]), float(xy[1])), door_yaw_deg=yaw)
 
 
+def placement_extremes(placement: DoorPlacement, noise: bool = True) -> list[tuple[np.ndarray, float]]:
+    """The placement and, with `noise`, the 8 corners of its per-episode noise box: (handle xy [m], yaw [rad]).
+
+    Whatever an episode draws lies inside this box, so what holds at its corners (the door clear of the arm)
+    is checked there once instead of at every reset.
+    """
+    xy, yaw = np.asarray(placement.door_xy, dtype=np.float64), np.deg2rad(placement.door_yaw_deg)
+    if not noise:
+        return [(xy, float(yaw))]
+    signs = [(sx, sy, st) for sx in (-1, 1) for sy in (-1, 1) for st in (-1, 1)]
+    corners = [
+        (xy + XY_NOISE * np.array([sx, sy]), float(yaw + np.deg2rad(YAW_NOISE_DEG) * st))
+        for sx, sy, st in signs
+    ]
+    return [(xy, float(yaw)), *corners]
+
+
 def validate_door_scale(door_scale: float) -> float:
     """Check the uniform door size factor against `DOOR_SCALE_RANGE`."""
     return _check_range("door_scale", door_scale, DOOR_SCALE_RANGE)

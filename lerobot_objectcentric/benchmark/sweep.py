@@ -12,18 +12,21 @@ finished cells are reused, so an interrupted sweep resumes), and `sweep_report` 
 Layout of `output_dir` (default `<benchmark_dir>/sweep/<grid>`, `<benchmark_dir>/sweep/<grid>_<robot>` on
 another arm than the Panda): `eval/<method>/seed<S>/<axis>/<cell>/`,
 `logs/`, `commands.jsonl`, `sweep.json` (every cell's success), `placement_map_<method>.png`,
-`door_scale.png`, `camera_arc.png`.
+`door_scale.png`, `camera_arc.png`. A cell whose setting the env rejects (a door placed through the arm, in
+the corner of the knob ranges nearest the robot) is not evaluated; `sweep.json` gives the reason.
 """
 
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 
 import draccus
 import numpy as np
 
 from gym_door import variations as v
+from gym_door.env import DoorEnv
 from gym_door.robots import ROBOTS
 from gym_door.start_pose import rotation_z
 from lerobot_objectcentric.benchmark.config import METHODS, PRESETS, TRAIN_ROBOT, BenchmarkConfig, job_env
@@ -36,11 +39,13 @@ DEFAULT_POLICIES = ["objectcentric_act", "objectcentric_act_base_frame", "act", 
 
 @dataclass(frozen=True)
 class Cell:
-    """One evaluated setting: `name` (folder), its coordinates on the axis, and the `--env.*` flags."""
+    """One evaluated setting: `name` (folder), its coordinates on the axis, the `--env.*` flags, and the same
+    setting as `DoorEnv` keyword arguments (to check it before launching an evaluation)."""
 
     name: str
     coords: dict[str, float]
     env_args: tuple[str, ...]
+    env_kwargs: tuple[tuple[str, object], ...] = ()
 
 
 def _fmt(value: float) -> str:
@@ -54,6 +59,7 @@ def placement_cells(x: list[float], y: list[float], yaw: list[float]) -> list[Ce
             f"x{_fmt(xi)}_y{_fmt(yi)}_yaw{_fmt(ti)}",
             {"x": xi, "y": yi, "yaw_deg": ti},
             (f"--env.door_xy=[{xi},{yi}]", f"--env.door_yaw_deg={ti}"),
+            (("door_xy", (xi, yi)), ("door_yaw_deg", ti)),
         )
         for ti in yaw
         for xi in x
@@ -63,7 +69,10 @@ def placement_cells(x: list[float], y: list[float], yaw: list[float]) -> list[Ce
 
 def door_scale_cells(scales: list[float]) -> list[Cell]:
     """The door resized by `door_scale` at the training placement (variation 1)."""
-    return [Cell(f"scale{_fmt(s)}", {"door_scale": s}, (f"--env.door_scale={s}",)) for s in scales]
+    return [
+        Cell(f"scale{_fmt(s)}", {"door_scale": s}, (f"--env.door_scale={s}",), (("door_scale", s),))
+        for s in scales
+    ]
 
 
 def camera_arc_position(angle_deg: float) -> np.ndarray:
@@ -80,7 +89,10 @@ def camera_arc_cells(angles_deg: list[float]) -> list[Cell]:
         v.validate_camera(xyz, v.DEFAULT_CAMERA_LOOKAT)
         cells.append(
             Cell(
-                f"arc{_fmt(angle)}", {"angle_deg": angle}, (f"--env.camera_xyz=[{','.join(map(str, xyz))}]",)
+                f"arc{_fmt(angle)}",
+                {"angle_deg": angle},
+                (f"--env.camera_xyz=[{','.join(map(str, xyz))}]",),
+                (("camera_xyz", tuple(xyz.tolist())),),
             )
         )
     return cells
@@ -186,6 +198,20 @@ def cells(cfg: SweepConfig) -> dict[str, list[Cell]]:
     return {axis: AXES[axis](GRIDS[cfg.grid]) for axis in AXES if axis in cfg.axes}
 
 
+def rejection(robot: str, cell: Cell) -> str | None:
+    """Why `DoorEnv` refuses the cell's setting on `robot` (its `ValueError`), or None when it accepts it."""
+    return _rejection(robot, cell.env_kwargs)
+
+
+@cache
+def _rejection(robot: str, env_kwargs: tuple[tuple[str, object], ...]) -> str | None:
+    try:
+        DoorEnv(obs_type="state", robot=robot, **dict(env_kwargs)).close()
+    except ValueError as error:
+        return str(error)
+    return None
+
+
 def plan(cfg: SweepConfig) -> list[Job]:
     """One `lerobot-eval` job per (method, axis, cell), method by method."""
     bench, settings = cfg.benchmark(), PRESETS[cfg.preset]
@@ -201,6 +227,8 @@ def plan(cfg: SweepConfig) -> list[Job]:
         train_dir = bench.train_dir(method, cfg.seed)
         for axis, axis_cells in cells(cfg).items():
             for cell in axis_cells:
+                if rejection(cfg.robot, cell) is not None:
+                    continue
                 args = [
                     "--env.type=door",
                     "--env.variation=1",

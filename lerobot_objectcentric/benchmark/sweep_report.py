@@ -14,7 +14,7 @@ import numpy as np
 from lerobot_objectcentric.benchmark.config import METHODS, TRAIN_ROBOT
 from lerobot_objectcentric.benchmark.jobs import EVAL_INFO
 from lerobot_objectcentric.benchmark.report import ARM_NAMES
-from lerobot_objectcentric.benchmark.sweep import GRIDS, SweepConfig, cells
+from lerobot_objectcentric.benchmark.sweep import GRIDS, SweepConfig, cells, rejection
 
 
 def collect(cfg: SweepConfig) -> dict:
@@ -22,7 +22,8 @@ def collect(cfg: SweepConfig) -> dict:
 
     Returns:
         {"settings": ..., "methods": {method: {axis: [{**coords, "cell", "pc_success"}, ...]}},
-        "missing": [cell folders without a result]}.
+        "missing": [cell folders without a result]}. A cell the env rejects has `pc_success` None and the
+        env's reason as `rejected`.
     """
     methods, missing = {}, []
     for name in cfg.policies:
@@ -30,6 +31,10 @@ def collect(cfg: SweepConfig) -> dict:
         for axis, axis_cells in cells(cfg).items():
             rows = []
             for cell in axis_cells:
+                reason = rejection(cfg.robot, cell)
+                if reason is not None:
+                    rows.append({"cell": cell.name, **cell.coords, "pc_success": None, "rejected": reason})
+                    continue
                 info = cfg.cell_dir(name, axis, cell) / EVAL_INFO
                 if not info.exists():
                     missing.append(str(info.parent.relative_to(cfg.out)))
@@ -57,13 +62,19 @@ def placement_map(results: dict, method: str, path: Path) -> None:
     xs, ys, yaws = list(grid["x"]), list(grid["y"]), list(grid["yaw"])
     fig, axes = plt.subplots(1, len(yaws), figsize=(3.2 * len(yaws), 3.2), squeeze=False, sharey=True)
     for ax, yaw in zip(axes[0], yaws, strict=True):
-        image = np.full((len(xs), len(ys)), np.nan)
+        image, rejected = np.full((len(xs), len(ys)), np.nan), set()
         for row in rows:
             if row["yaw_deg"] == yaw:
-                image[xs.index(row["x"]), ys.index(row["y"])] = row["pc_success"]
+                cell = xs.index(row["x"]), ys.index(row["y"])
+                if row["pc_success"] is None:
+                    rejected.add(cell)
+                else:
+                    image[cell] = row["pc_success"]
         ax.imshow(image, vmin=0, vmax=100, cmap="RdYlGn", origin="lower", aspect="auto")
         for (i, j), value in np.ndenumerate(image):
-            ax.text(j, i, "-" if np.isnan(value) else f"{value:.0f}", ha="center", va="center", fontsize=8)
+            # "x": the env rejects the placement (the door through the arm); "-": not evaluated yet.
+            text = "x" if (i, j) in rejected else "-" if np.isnan(value) else f"{value:.0f}"
+            ax.text(j, i, text, ha="center", va="center", fontsize=8)
         ax.set_xticks(range(len(ys)), [f"{y:+.2f}" for y in ys], fontsize=7)
         ax.set_yticks(range(len(xs)), [f"{x:.2f}" for x in xs], fontsize=7)
         ax.set_xlabel("door y [m]")
@@ -73,7 +84,10 @@ def placement_map(results: dict, method: str, path: Path) -> None:
     robot = results["settings"]["robot"]
     arm = "" if robot == TRAIN_ROBOT else f" on the {ARM_NAMES.get(robot, robot)}"
     episodes = results["settings"]["grid_values"]["episodes"]
-    fig.suptitle(f"{label}{arm}: success [%] per door placement ({episodes} episodes per cell)", fontsize=10)
+    fig.suptitle(
+        f"{label}{arm}: success [%] per door placement ({episodes} episodes per cell; x: door through the arm)",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -83,7 +97,9 @@ def curves(results: dict, axis: str, key: str, xlabel: str, path: Path) -> None:
     """Success over one axis (door scale, camera angle), one line per method."""
     fig, ax = plt.subplots(figsize=(4.8, 3.2))
     for method, per_axis in results["methods"].items():
-        rows = sorted(per_axis.get(axis, []), key=lambda r: r[key])
+        rows = sorted(
+            (r for r in per_axis.get(axis, []) if r["pc_success"] is not None), key=lambda r: r[key]
+        )
         if rows:
             label = METHODS[method].label if method in METHODS else method
             ax.plot([r[key] for r in rows], [r["pc_success"] for r in rows], "o-", label=label)

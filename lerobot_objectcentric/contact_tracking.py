@@ -11,8 +11,9 @@ occlusion:
   While no estimate has had a confident point (a door the PointNet is unsure of from the start), p* is
   the per-step estimate, as in the paper.
 - Once the gripper has closed (opening below `grasp_width`) within `attach_radius` of p*, p* moves rigidly
-  with the gripper, whose pose the state gives exactly; it is released where the gripper opens again, and
-  the next estimate with a confident point takes over.
+  with the gripper, whose pose the state gives exactly; it is released where the gripper opens again, or
+  closes past `empty_width` (on nothing: it missed or lost the handle), and the next estimate with a
+  confident point takes over.
 
 All functions are pure: the policy keeps the returned `ContactTrack` between calls and drops it at reset.
 """
@@ -65,6 +66,7 @@ def track_contact_point(
     gripper_pose: Tensor,
     grasp_width: float,
     attach_radius: float,
+    empty_width: float = 0.0,
 ) -> ContactTrack:
     """One step of the contact-point tracker.
 
@@ -75,6 +77,7 @@ def track_contact_point(
         gripper_pose: (B, 10) the state: gripper position, rot6d and opening in the base frame [m].
         grasp_width: Opening [m] below which the gripper counts as closed on the handle.
         attach_radius: Largest distance [m] between p* and the gripper at which a closing gripper holds it.
+        empty_width: Opening [m] below which the closed gripper holds nothing (fingers past the handle).
 
     Returns:
         The new track; its `point` is the p* to use.
@@ -90,7 +93,8 @@ def track_contact_point(
         no = torch.zeros(candidate.shape[0], dtype=torch.bool, device=candidate.device)
         return ContactTrack(candidate, confident, no, torch.zeros_like(candidate))
     position, rotation = gripper_pose[:, :3], rot6d_to_matrix(gripper_pose[:, 3:9])
-    closed = gripper_pose[:, 9] < grasp_width
+    # Closed on something: a gripper that missed the handle closes fully and must not carry p* along.
+    closed = (gripper_pose[:, 9] < grasp_width) & (gripper_pose[:, 9] >= empty_width)
     released = track.attached & ~closed
     # Where the gripper let go is known exactly: any estimate with a confident point may replace it.
     evidence = torch.where(released, torch.ones_like(track.evidence), track.evidence)

@@ -97,6 +97,24 @@ def test_opening_the_gripper_releases_and_reacquires_from_the_cloud():
     torch.testing.assert_close(track.point, torch.tensor([[0.61, 0.21, 0.4]]))
 
 
+def test_a_gripper_that_closes_past_the_handle_lets_go_of_p_star():
+    """A missed grasp closes the fingers fully: p* must not ride along with the empty gripper (seed 1 at
+    x 0.65, y 0.3, yaw -30 dragged p* 10 cm off the handle that way)."""
+
+    def empty_step(track, candidate, confident, state):
+        return track_contact_point(
+            track, torch.tensor([candidate]), torch.tensor([confident]), state, GRASP_WIDTH, RADIUS, 0.005
+        )
+
+    track = empty_step(None, [0.5, 0.1, 0.4], 9, FAR)
+    track = empty_step(track, [0.5, 0.1, 0.4], 5, gripper([0.46, 0.1, 0.4], width=0.015))  # still closing
+    assert track.attached.all()
+    track = empty_step(track, [0.5, 0.1, 0.4], 3, gripper([0.46, 0.1, 0.4], width=0.0))  # closed on nothing
+    assert not track.attached.any()
+    track = empty_step(track, [0.51, 0.1, 0.4], 4, gripper([0.40, 0.1, 0.4], width=0.0))  # pulls back empty
+    torch.testing.assert_close(track.point, torch.tensor([[0.51, 0.1, 0.4]]))  # the cloud's estimate again
+
+
 def test_batch_rows_are_tracked_independently():
     states = torch.cat([FAR, gripper([0.5, 0.1, 0.4], width=0.018)])
     track = track_contact_point(

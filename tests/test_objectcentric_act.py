@@ -412,6 +412,7 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"contact_confidence": 1.0}, "contact_confidence"),
         ({"tracking_grasp_width": 0.0}, "tracking_grasp_width"),
         ({"tracking_attach_radius": -0.1}, "tracking_attach_radius"),
+        ({"tracking_empty_width": 0.03}, r"tracking_empty_width. must be in \[0, tracking_grasp_width\)"),
         ({"n_action_steps": CHUNK + 1}, "n_action_steps"),
         ({"crop_box": [[0.0, 0.0, 0.0]]}, "crop_box"),
         ({"scheduler_decay_steps": 10, "scheduler_warmup_steps": 10}, "scheduler_warmup_steps"),

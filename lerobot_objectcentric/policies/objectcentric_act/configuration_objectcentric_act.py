@@ -55,6 +55,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         tracking_grasp_width: Gripper opening [m] below which a gripper near p* holds the handle (the bar is
             2.4 cm thick: a gripper closed on it reads 1.4-1.9 cm).
         tracking_attach_radius: Largest distance [m] between the closing gripper and p* that counts as a grasp.
+        tracking_empty_width: Gripper opening [m] below which the closed gripper holds nothing (past the
+            1.4 cm handle posts): p* is released, so a missed grasp does not drag p* along with the gripper.
         pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed
             per-point feature, the last the global feature.
         pointnet_head_widths: PointNet segmentation-head widths before the 2-class output (Qi et al. 2017).
@@ -119,6 +121,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     contact_confidence: float = 0.5
     tracking_grasp_width: float = 0.03
     tracking_attach_radius: float = 0.06
+    tracking_empty_width: float = 0.005
 
     # PointNet contact segmentation.
     pointnet_widths: tuple[int, ...] = (64, 128, 512, 2048)
@@ -199,6 +202,11 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         for name in ("tracking_grasp_width", "tracking_attach_radius"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"`{name}` must be > 0 [m], got {getattr(self, name)}.")
+        if not 0.0 <= self.tracking_empty_width < self.tracking_grasp_width:
+            raise ValueError(
+                "`tracking_empty_width` must be in [0, tracking_grasp_width), got "
+                f"{self.tracking_empty_width} (tracking_grasp_width {self.tracking_grasp_width})."
+            )
         if self.crop_box is not None and [len(corner) for corner in self.crop_box] != [3, 3]:
             raise ValueError(
                 f"`crop_box` must be [[x_min, y_min, z_min], [x_max, y_max, z_max]], got {self.crop_box}."

@@ -203,6 +203,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             batch[OBS_STATE],
             self.config.tracking_grasp_width,
             self.config.tracking_attach_radius,
+            self.config.tracking_empty_width,
         )
         return self._contact_track.point
 

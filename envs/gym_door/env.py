@@ -20,9 +20,8 @@ OBS_TYPES = ("full", "clouds", "state")
 CLOUD_BOUND = 5.0  # [m] every rendered geom is closer than this to the base
 START_POSE_DRAWS = 50  # draws of a reachable start pose at reset before giving up
 GRASP_OFFSET_RANGE = 0.02  # [m] the grasp point is drawn uniformly within +-this along the bar, per episode
-DOOR_ARM_TOLERANCE = (
-    0.001  # [m] deepest door-arm penetration at home that counts as touching, not overlapping
-)
+# [m] deepest door-arm penetration at home that counts as touching, not overlapping
+DOOR_ARM_TOLERANCE = 0.001
 
 
 class DoorEnv(gym.Env):

@@ -110,23 +110,15 @@ def door_arm_overlap(model: mujoco.MjModel, arm_qpos_adr: np.ndarray, arm_qpos: 
     data = mujoco.MjData(model)
     data.qpos[arm_qpos_adr] = arm_qpos
     mujoco.mj_forward(model, data)
-    root = model.body(c.DOOR_ROOT_BODY).id
-    door = {b for b in range(model.nbody) if b == root or _has_ancestor(model, b, root)}
+    # Door geoms: those under the `door_frame` body, a child of the world (MuJoCo's `body_rootid`).
+    door = model.body_rootid[model.geom_bodyid] == model.body(c.DOOR_ROOT_BODY).id
     deepest = 0.0
     for contact in data.contact[: data.ncon]:
-        bodies = model.geom_bodyid[contact.geom1], model.geom_bodyid[contact.geom2]
         # One side on the door, the other on the robot (the world body holds only the floor).
-        if (bodies[0] in door) != (bodies[1] in door) and 0 not in bodies:
+        geoms = contact.geom1, contact.geom2
+        if door[geoms[0]] != door[geoms[1]] and 0 not in model.geom_bodyid[list(geoms)]:
             deepest = max(deepest, -float(contact.dist))
     return deepest
-
-
-def _has_ancestor(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
-    while body > 0:
-        body = int(model.body_parentid[body])
-        if body == ancestor:
-            return True
-    return False
 
 
 def camera_quat(xyz: np.ndarray, lookat: np.ndarray) -> np.ndarray:

@@ -39,13 +39,19 @@ DEFAULT_POLICIES = ["objectcentric_act", "objectcentric_act_base_frame", "act", 
 
 @dataclass(frozen=True)
 class Cell:
-    """One evaluated setting: `name` (folder), its coordinates on the axis, the `--env.*` flags, and the same
-    setting as `DoorEnv` keyword arguments (to check it before launching an evaluation)."""
+    """One evaluated setting: `name` (folder), its coordinates on the axis, and the setting as `DoorEnv`
+    keyword arguments (checked before an evaluation is launched, passed to it as `--env.*` flags)."""
 
     name: str
     coords: dict[str, float]
-    env_args: tuple[str, ...]
-    env_kwargs: tuple[tuple[str, object], ...] = ()
+    env_kwargs: tuple[tuple[str, object], ...]
+
+    @property
+    def env_args(self) -> tuple[str, ...]:
+        def flag(value: object) -> str:
+            return f"[{','.join(map(str, value))}]" if isinstance(value, tuple) else str(value)
+
+        return tuple(f"--env.{key}={flag(value)}" for key, value in self.env_kwargs)
 
 
 def _fmt(value: float) -> str:
@@ -58,7 +64,6 @@ def placement_cells(x: list[float], y: list[float], yaw: list[float]) -> list[Ce
         Cell(
             f"x{_fmt(xi)}_y{_fmt(yi)}_yaw{_fmt(ti)}",
             {"x": xi, "y": yi, "yaw_deg": ti},
-            (f"--env.door_xy=[{xi},{yi}]", f"--env.door_yaw_deg={ti}"),
             (("door_xy", (xi, yi)), ("door_yaw_deg", ti)),
         )
         for ti in yaw
@@ -69,10 +74,7 @@ def placement_cells(x: list[float], y: list[float], yaw: list[float]) -> list[Ce
 
 def door_scale_cells(scales: list[float]) -> list[Cell]:
     """The door resized by `door_scale` at the training placement (variation 1)."""
-    return [
-        Cell(f"scale{_fmt(s)}", {"door_scale": s}, (f"--env.door_scale={s}",), (("door_scale", s),))
-        for s in scales
-    ]
+    return [Cell(f"scale{_fmt(s)}", {"door_scale": s}, (("door_scale", s),)) for s in scales]
 
 
 def camera_arc_position(angle_deg: float) -> np.ndarray:
@@ -91,7 +93,6 @@ def camera_arc_cells(angles_deg: list[float]) -> list[Cell]:
             Cell(
                 f"arc{_fmt(angle)}",
                 {"angle_deg": angle},
-                (f"--env.camera_xyz=[{','.join(map(str, xyz))}]",),
                 (("camera_xyz", tuple(xyz.tolist())),),
             )
         )

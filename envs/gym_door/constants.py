@@ -30,6 +30,11 @@ PANEL_HALF_THICKNESS = 0.01  # [m] as in door.xml
 
 # Camera
 CAMERA = "front"
+# Geom groups the renders draw (Menagerie's convention for the arms: 2 visual, 3 collision).
+SCENE_GEOM_GROUP = 0  # floor, door frame, door
+VISUAL_GEOM_GROUP = 2  # the colour pass
+SENSING_GEOM_GROUP = 3  # the depth + segmentation pass: collision geoms (or their stand-ins, `mesh_lod`)
+HIDDEN_GEOM_GROUP = 5  # drawn by no pass
 DEPTH_ENCODING_MAX = 2.0  # [m] depth mapped to uint8 255 in the `front_depth` image
 
 # Natural-language task, read by `lerobot-eval` (`task_description`) and written into recorded datasets.

@@ -1,4 +1,4 @@
-"""Render-only level of detail: decimated copies of an arm's visual meshes.
+"""Render-only level of detail: decimated copies of an arm's visual meshes and sensing stand-ins.
 
 The Menagerie arms are drawn with ~200k triangles, which is most of a colour render on the CPU's software
 rasteriser (llvmpipe). At the camera's 128-384 px a tenth of the triangles looks the same, so every mesh
@@ -6,6 +6,12 @@ that a visual geom (contype = conaffinity = 0) draws is replaced by a quadric-de
 (Open3D). The physics is untouched: collision meshes keep their detail, and so do visual geoms of bodies
 whose inertia MuJoCo computes from their geoms (a few gripper bodies). A mesh shared by a decimated and
 a kept geom gets a separate decimated twin.
+
+The depth + segmentation pass draws the collision geoms (`SENSING_GEOM_GROUP`), and two of the 2F-85's
+collision meshes alone hold 56k of the Panda's 72k collision triangles (85% of that pass). The physics collides with their
+convex hulls, not their triangles, but a mesh cannot be decimated for drawing only, so each dense
+collision geom gets a massless, collision-free stand-in in `SENSING_GEOM_GROUP` drawing a decimated copy,
+and the original moves to `HIDDEN_GEOM_GROUP`, which no pass draws.
 """
 
 import functools
@@ -15,9 +21,13 @@ import mujoco
 import numpy as np
 import open3d as o3d
 
+from gym_door import constants as c
+
 # Triangles kept per visual mesh, as a fraction (never fewer than MIN_FACES).
 DEFAULT_FRACTION = 0.1
 MIN_FACES = 64
+# Collision meshes with more triangles than this get a decimated stand-in for the sensing pass.
+SENSING_MAX_FACES = 1000
 
 
 @functools.cache
@@ -88,3 +98,50 @@ def decimate_visual_meshes(spec: mujoco.MjSpec, fraction: float = DEFAULT_FRACTI
         mesh.userface = faces.ravel().tolist()
         decimated += 1
     return decimated
+
+
+def add_sensing_stand_ins(
+    spec: mujoco.MjSpec, fraction: float = DEFAULT_FRACTION, max_faces: int = SENSING_MAX_FACES
+) -> int:
+    """Draw every collision mesh of `spec` with more than `max_faces` triangles through a decimated stand-in.
+
+    The stand-in is a geom of the same body, pose and mesh scale with `fraction` of the triangles, no
+    contacts and no mass (so masses, inertias and contacts are those of the unmodified spec); the
+    original goes to `HIDDEN_GEOM_GROUP`. Call it on a spec loaded from a file, before attaching it.
+
+    Returns:
+        The number of geoms given a stand-in.
+    """
+    if not 0.0 < fraction <= 1.0:
+        raise ValueError(f"fraction={fraction} must be in (0, 1].")
+    assets_dir = Path(spec.modelfiledir) / spec.meshdir
+    meshes = {_mesh_name(mesh): mesh for mesh in spec.meshes}
+    stand_ins: dict[str, mujoco.MjsMesh] = {}
+    replaced = 0
+    for body in spec.bodies:
+        for geom in list(body.geoms):
+            mesh = meshes.get(geom.meshname)
+            if geom.type != mujoco.mjtGeom.mjGEOM_MESH or _is_visual(geom) or mesh is None or not mesh.file:
+                continue
+            path = (assets_dir / mesh.file).resolve()
+            if not path.is_file() or len(decimated_mesh(path, 1.0)[1]) <= max_faces:
+                continue
+            if geom.meshname not in stand_ins:
+                vertices, faces = decimated_mesh(path, fraction)
+                twin = spec.add_mesh(name=f"{geom.meshname}_sensing", scale=mesh.scale, inertia=mesh.inertia)
+                twin.uservert, twin.userface = vertices.ravel().tolist(), faces.ravel().tolist()
+                stand_ins[geom.meshname] = twin
+            stand_in = body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_MESH,
+                meshname=stand_ins[geom.meshname].name,
+                pos=geom.pos,
+                quat=geom.quat,
+                contype=0,
+                conaffinity=0,
+                mass=0.0,
+                group=c.SENSING_GEOM_GROUP,
+            )
+            stand_in.alt = geom.alt  # an orientation given as Euler angles, axis-angle, ...
+            geom.group = c.HIDDEN_GEOM_GROUP
+            replaced += 1
+    return replaced

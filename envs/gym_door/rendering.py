@@ -2,8 +2,8 @@
 
 `mujoco.Renderer` renders depth and segmentation in two passes; both come out of one segmentation pass
 (the colour buffer holds geom ids, the depth buffer the depth), which halves the cost of the point
-clouds on a CPU (llvmpipe). The sensing pass draws only the collision geoms (group 3 for the robot,
-group 0 for the door, frame and floor): ~4 ms instead of ~20 ms with all visual meshes.
+clouds on a CPU (llvmpipe). The sensing pass draws only the collision geoms (group 3 for the robot, with
+decimated stand-ins for its dense meshes, see `mesh_lod`; group 0 for the door, frame and floor).
 """
 
 import atexit
@@ -12,8 +12,10 @@ import weakref
 import mujoco
 import numpy as np
 
-RGB_GEOM_GROUPS = (0, 2)  # door scene + robot visual meshes
-SENSING_GEOM_GROUPS = (0, 3)  # door scene + robot collision geoms
+from gym_door import constants as c
+
+RGB_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.VISUAL_GEOM_GROUP)
+SENSING_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.SENSING_GEOM_GROUP)
 
 
 def _option(groups: tuple[int, ...]) -> mujoco.MjvOption:

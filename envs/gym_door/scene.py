@@ -47,7 +47,9 @@ def build_scene_model(door_scale: float = 1.0, robot: str = "panda") -> mujoco.M
     scene = mujoco.MjSpec.from_file(str(c.DOOR_XML))
     _scale_door(scene.body(c.DOOR_ROOT_BODY), door_scale)
     robot_spec = load_robot_spec(robot)
-    mesh_lod.decimate_visual_meshes(robot_spec)  # render-only: the physics keeps the collision meshes
+    # Render-only: the physics keeps the collision meshes, their masses and contacts.
+    mesh_lod.decimate_visual_meshes(robot_spec)
+    mesh_lod.add_sensing_stand_ins(robot_spec)
     scene.worldbody.add_frame().attach_body(robot_spec.body(get_robot(robot).base_body), "", "")
     return scene.compile()
 

@@ -94,6 +94,31 @@ def test_clouds_are_those_of_the_collision_meshes(robot, monkeypatch):
         assert np.mean(distance < 1e-4) > 0.9 and distance.mean() < 1e-3  # measured: >= 95%, <= 0.5 mm
 
 
+def test_decimated_meshes_are_cached_on_disk(tmp_path, monkeypatch):
+    import open3d as o3d
+
+    monkeypatch.setenv("GYM_DOOR_CACHE", str(tmp_path / "cache"))
+    path = tmp_path / "sphere.ply"
+    sphere = o3d.geometry.TriangleMesh.create_sphere(resolution=20)
+    o3d.io.write_triangle_mesh(str(path), sphere)
+    decimate = mesh_lod.decimated_mesh.__wrapped__  # past the in-process cache
+    vertices, faces = decimate(path, 0.25)
+    (stored,) = (tmp_path / "cache" / "lod").iterdir()
+    assert len(faces) == len(sphere.triangles) // 4 and faces.max() < len(vertices)
+    # A second process reads the file instead of decimating again.
+    monkeypatch.setattr(mesh_lod, "_decimate", lambda *args: pytest.fail("decimated again"))
+    for got, want in zip(decimate(path, 0.25), (vertices, faces), strict=True):
+        np.testing.assert_array_equal(got, want)
+    # Another fraction is another entry; a damaged entry is computed again and replaced.
+    monkeypatch.undo()
+    monkeypatch.setenv("GYM_DOOR_CACHE", str(tmp_path / "cache"))
+    assert len(decimate(path, 0.5)[1]) > len(faces)
+    stored.write_bytes(b"not an npz")
+    np.testing.assert_array_equal(decimate(path, 0.25)[1], faces)
+    with np.load(stored) as repaired:
+        np.testing.assert_array_equal(repaired["faces"], faces)
+
+
 def test_stand_in_fraction_is_validated():
     spec = get_robot("panda").load_spec()
     with pytest.raises(ValueError, match="fraction=0"):

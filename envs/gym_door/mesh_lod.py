@@ -15,11 +15,14 @@ and the original moves to `HIDDEN_GEOM_GROUP`, which no pass draws.
 """
 
 import functools
+import hashlib
+import importlib.metadata
+import os
+import tempfile
 from pathlib import Path
 
 import mujoco
 import numpy as np
-import open3d as o3d
 
 from gym_door import constants as c
 
@@ -30,12 +33,46 @@ MIN_FACES = 64
 SENSING_MAX_FACES = 1000
 
 
+def cache_dir() -> Path:
+    """Where decimated meshes are kept between processes: `$GYM_DOOR_CACHE`, else `$XDG_CACHE_HOME/gym_door`
+    (default `~/.cache/gym_door`)."""
+    if "GYM_DOOR_CACHE" in os.environ:
+        return Path(os.environ["GYM_DOOR_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "gym_door"
+
+
 @functools.cache
 def decimated_mesh(path: Path, fraction: float) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (V, 3) and faces (F, 3) of the mesh file at `path` with `fraction` of its triangles.
 
-    Cached per process: the recorder builds a new env per episode, and decimation takes ~1 s per arm.
+    Decimating an arm's meshes takes 2-3 s, paid by every process that builds an env (each of
+    `lerobot-eval`'s parallel envs, each recorder worker), so the result is kept in memory and on disk
+    (`cache_dir()`), keyed by the file's path, size and modification time, the fraction and Open3D's
+    version. A cache that cannot be read or written is skipped.
     """
+    stat = path.stat()
+    key = f"{path.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{fraction}|{importlib.metadata.version('open3d')}"
+    cached = cache_dir() / "lod" / f"{hashlib.sha1(key.encode()).hexdigest()}.npz"
+    try:
+        with np.load(cached) as stored:
+            return stored["vertices"], stored["faces"]
+    except (OSError, KeyError, ValueError):
+        pass
+    vertices, faces = _decimate(path, fraction)
+    try:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        # Written under a unique name, then renamed: parallel workers never read a partial file.
+        with tempfile.NamedTemporaryFile(dir=cached.parent, suffix=".npz", delete=False) as tmp:
+            np.savez(tmp, vertices=vertices, faces=faces)
+        os.replace(tmp.name, cached)
+    except OSError:
+        pass
+    return vertices, faces
+
+
+def _decimate(path: Path, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    import open3d as o3d  # ~1 s to import, needed only when the cache misses
+
     mesh = o3d.io.read_triangle_mesh(str(path))
     mesh.remove_duplicated_vertices()
     target = max(int(len(mesh.triangles) * fraction), MIN_FACES)

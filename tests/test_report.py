@@ -21,6 +21,18 @@ def test_relative_paths_strips_the_results_folder_and_the_script_folder(tmp_path
     assert relative_paths(str(out), out) == "."
 
 
+def test_relative_paths_names_shipped_configs_of_any_checkout(tmp_path):
+    shipped = "/elsewhere/checkout/configs/objectcentric_act_cpu.json"
+    assert (
+        relative_paths(f"--config_path={shipped}", tmp_path)
+        == "--config_path=configs/objectcentric_act_cpu.json"
+    )
+    # A config of the user's own is where they keep it.
+    assert relative_paths("--config_path=/home/me/configs/mine.json", tmp_path) == (
+        "--config_path=/home/me/configs/mine.json"
+    )
+
+
 def test_results_json_holds_no_absolute_path_of_the_run(tmp_path):
     out = tmp_path / "bench"
     cfg = BenchmarkConfig(output_dir=str(out), policies=["dp3"], variations=[1], seeds=[0], report_only=True)

@@ -13,6 +13,7 @@ import itertools
 import json
 import os
 import platform
+import re
 import sys
 from pathlib import Path
 
@@ -62,6 +63,9 @@ def machine() -> dict:
     }
 
 
+_SHIPPED_CONFIG = re.compile(r"(?<![^=\s])/\S*?/configs/([\w.-]+\.json)")
+
+
 def relative_paths(value, out: Path):
     """`value` (JSON-like) with the results folder's path written as relative to it and console scripts by
     their name, so the results files do not name the machine that made them."""
@@ -75,7 +79,9 @@ def relative_paths(value, out: Path):
         if prefix not in (".", ""):
             value = value.replace(prefix + os.sep, "").replace(prefix, ".")
     script_dir = str(Path(sys.executable).parent) + os.sep
-    return value.replace(script_dir, "").replace(str(CONFIG_DIR), "configs")
+    value = value.replace(script_dir, "").replace(str(CONFIG_DIR), "configs")
+    # A shipped config from another checkout of this package (a results folder extended by a newer one).
+    return _SHIPPED_CONFIG.sub(lambda m: f"configs/{m[1]}" if (CONFIG_DIR / m[1]).is_file() else m[0], value)
 
 
 def _stats(values: list[float]) -> dict:

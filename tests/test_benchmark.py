@@ -163,7 +163,9 @@ def test_report_only_writes_partial_results_without_running_anything(tmp_path):
     assert results["summary"]["act"]["average"]["per_seed"] == [75.0, 0.0]
     assert "act seed 2 variation 2" in results["missing"] and "dp3 seed 0 variation 1" in results["missing"]
     table = (tmp_path / "table.md").read_text()
-    assert "| 37.5 ± 53.0 | 0, 1 |" in table and "Not evaluated yet: act seed 2 variation 2" in table
+    assert "| 37.5 ± 53.0 | 0, 1 |" in table
+    # Grouped for reading: a seed with nothing done is named once, a partial one by what it lacks.
+    assert "Not evaluated yet: act seed 2: panda variation 2; dp3 seeds 0, 1, 2." in table
     assert (tmp_path / "success.png").stat().st_size > 0
 
 
@@ -213,6 +215,7 @@ def test_report_gives_each_evaluated_arm_its_summary_table_and_panel(tmp_path):
     assert results["summary_by_robot"]["ur5e"]["act"]["average"]["per_seed"] == [25.0]
     assert results["missing"] == ["dp3 seed 0 ur5e variation 2"]
     table = (tmp_path / "table.md").read_text()
+    assert "Not evaluated yet: dp3 seed 0: ur5e variation 2." in table
     panda_part, ur5e_part = table.split("## Evaluated on the UR5e (trained on Panda demonstrations)")
     assert "| 75.0 ± 0.0 | 0 |" in panda_part and "| 50.0 ± 0.0 | 0 |" in panda_part
     ur5e_table = ur5e_part.split("## Training budgets")[0]

@@ -66,7 +66,8 @@ def test_stand_ins_leave_masses_contacts_and_motion_unchanged(robot, monkeypatch
         np.testing.assert_allclose(datas[1].geom_xpos[stand_in], datas[1].geom_xpos[original], atol=2e-3)
 
 
-def test_stand_ins_are_collision_free_and_massless(monkeypatch):
+def test_stand_ins_are_collision_free(monkeypatch):
+    """No contact can touch a stand-in (their zero mass is checked through the body masses above)."""
     lod = _scene_model("panda", True, monkeypatch)
     stand_ins = _stand_ins(lod)
     assert len(stand_ins) == int((lod.geom_group == c.HIDDEN_GEOM_GROUP).sum())
@@ -89,9 +90,8 @@ def test_clouds_are_those_of_the_collision_meshes(robot, monkeypatch):
         env.close()
     (door_before, scene_before), (door_after, scene_after) = clouds
     assert np.mean(cKDTree(door_before).query(door_after)[0] < 1e-4) > 0.98  # measured: 100%
-    for before, after in ((scene_before, scene_after),):
-        distance = cKDTree(before).query(after)[0]
-        assert np.mean(distance < 1e-4) > 0.9 and distance.mean() < 1e-3  # measured: >= 95%, <= 0.5 mm
+    distance = cKDTree(scene_before).query(scene_after)[0]
+    assert np.mean(distance < 1e-4) > 0.9 and distance.mean() < 1e-3  # measured: >= 95%, <= 0.5 mm
 
 
 def test_decimated_meshes_are_cached_on_disk(tmp_path, monkeypatch):

@@ -233,6 +233,37 @@ def speed_table(speed: dict) -> str:
     return "\n".join(lines)
 
 
+def missing_summary(results: dict) -> list[str]:
+    """The evaluations `results` lacks, grouped for reading: "act seeds 1, 2" for seeds with none done, else
+    "dp3 seed 0: ur5e variations 3, 4" (`results["missing"]` lists every one)."""
+    settings = results["settings"]
+    done = {(r["method"], r["seed"], r["robot"], r["variation"]) for r in results["evaluations"]}
+    parts = []
+    for method in results["methods"]:
+        empty = []
+        for seed in settings["seeds"]:
+            todo = {
+                robot: [v for v in settings["variations"] if (method, seed, robot, v) not in done]
+                for robot in settings["eval_robots"]
+            }
+            if all(len(v) == len(settings["variations"]) for v in todo.values()):
+                empty.append(seed)
+                continue
+            todo = {robot: v for robot, v in todo.items() if v}
+            if todo:
+                parts.append(
+                    f"{method} seed {seed}: "
+                    + ", ".join(f"{robot} {_plural('variation', v)}" for robot, v in todo.items())
+                )
+        if empty:
+            parts.append(f"{method} {_plural('seed', empty)}")
+    return parts
+
+
+def _plural(noun: str, items: list) -> str:
+    return f"{noun}{'s' if len(items) > 1 else ''} {', '.join(map(str, items))}"
+
+
 def markdown(results: dict) -> str:
     """`table.md`: success table, the paper's numbers, training budgets, inference speed, settings."""
     settings, m = results["settings"], results["machine"]
@@ -245,7 +276,7 @@ def markdown(results: dict) -> str:
         f"`{settings['device']}`, torch {m['torch']}, LeRobot {m['lerobot']}; {results['created']}.",
         success_table(results),
         *[f"Note: {note}" for note in results["notes"]],
-        *([f"Not evaluated yet: {', '.join(results['missing'])}."] if results["missing"] else []),
+        *([f"Not evaluated yet: {'; '.join(missing_summary(results))}."] if results["missing"] else []),
         "Paper (Table 4-1; average %, ours per variation from section 4.2): ACT 30.0, DP3 15.0, "
         "ours 100 / 100 / 100 / 80, average 95.0.",
         *transfer_sections(results),

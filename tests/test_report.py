@@ -50,3 +50,36 @@ def test_results_json_holds_no_absolute_path_of_the_run(tmp_path):
     assert results["evaluations"][0]["eval_info"] == "eval/dp3/seed0/variation1/eval_info.json"
     assert results["settings"]["dataset"] == "dataset"
     assert results["commands"][0]["command"] == ["lerobot-eval", "--output_dir=eval/dp3/seed0/variation1"]
+
+
+def test_table_sums_the_time_of_the_jobs_that_ran_by_kind_and_method(tmp_path):
+    out = tmp_path / "bench"
+    cfg = BenchmarkConfig(output_dir=str(out), policies=["dp3"], variations=[1], seeds=[0], report_only=True)
+    path = cfg.eval_dir(METHODS["dp3"], 0, 1) / EVAL_INFO
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"overall": {"pc_success": 50.0, "n_episodes": 2, "eval_s": 1.0}}))
+    log = [
+        ("record 40 demos", "record", "ran", 360.0),
+        ("train dp3 seed 0", "train", "ran", 3600.0),
+        ("train dp3 seed 1", "train", "ran", 1800.0),
+        ("eval dp3 seed 0 variation 1", "eval", "ran", 720.0),
+        ("eval dp3 seed 0 variation 1", "eval", "reused", 0.0),  # reused: took no time
+    ]
+    (out / COMMAND_LOG).write_text(
+        "".join(
+            json.dumps(
+                {"job": job, "kind": kind, "status": status, "duration_s": s, "command": [], "log": ""}
+            )
+            + "\n"
+            for job, kind, status, s in log
+        )
+    )
+    benchmark.run(cfg)
+    table = (out / "table.md").read_text().split("## Job time (`commands.jsonl`)")[1]
+    rows = [line for line in table.splitlines() if line.startswith("| ")][1:]
+    assert rows == [
+        "| eval | dp3 | 1 | 0.20 |",
+        "| record | - | 1 | 0.10 |",
+        "| train | dp3 | 2 | 1.50 |",
+        "| all | | 4 | 1.80 |",
+    ]

@@ -264,6 +264,25 @@ def _plural(noun: str, items: list) -> str:
     return f"{noun}{'s' if len(items) > 1 else ''} {', '.join(map(str, items))}"
 
 
+def job_time_table(results: dict) -> str:
+    """Hours the jobs that ran took, by kind and method, summed from the command log (also those of earlier
+    invocations that this run reused): where a benchmark's time goes. The local launcher runs one job at a
+    time; Slurm jobs and separate invocations may overlap, so the sum can exceed the wall time."""
+    totals: dict[tuple[str, str], list[float]] = {}
+    for command in results["commands"]:
+        if command.get("status") != "ran":  # reused, failed, or a log older than the status field
+            continue
+        words = command["job"].split()
+        method = words[1] if len(words) > 1 and words[1] in METHODS else ""
+        totals.setdefault((command["kind"], method), []).append(command["duration_s"])
+    lines = ["| job | method | jobs | hours |", "|---|---|---|---|"]
+    for (kind, method), durations in sorted(totals.items()):
+        lines.append(f"| {kind} | {method or '-'} | {len(durations)} | {sum(durations) / 3600:.2f} |")
+    total = sum(sum(d) for d in totals.values()) / 3600
+    lines.append(f"| all | | {sum(len(d) for d in totals.values())} | {total:.2f} |")
+    return "\n".join(lines)
+
+
 def markdown(results: dict) -> str:
     """`table.md`: success table, the paper's numbers, training budgets, inference speed, settings."""
     settings, m = results["settings"], results["machine"]
@@ -287,6 +306,8 @@ def markdown(results: dict) -> str:
             for n, b in results["budgets"].items()
         ),
     ]
+    if results["commands"]:
+        parts += ["## Job time (`commands.jsonl`)", job_time_table(results)]
     if results["speed"]:
         parts += [
             "## Inference speed (whole pipeline: env obs -> processors -> policy -> base-frame action)",

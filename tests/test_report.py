@@ -33,12 +33,18 @@ def test_relative_paths_names_shipped_configs_of_any_checkout(tmp_path):
     )
 
 
-def test_results_json_holds_no_absolute_path_of_the_run(tmp_path):
-    out = tmp_path / "bench"
+def _one_evaluation(out: Path) -> tuple[BenchmarkConfig, Path]:
+    """A report-only config of one DP3 evaluation, and the `eval_info.json` written for it."""
     cfg = BenchmarkConfig(output_dir=str(out), policies=["dp3"], variations=[1], seeds=[0], report_only=True)
     path = cfg.eval_dir(METHODS["dp3"], 0, 1) / EVAL_INFO
     path.parent.mkdir(parents=True)
     path.write_text(json.dumps({"overall": {"pc_success": 50.0, "n_episodes": 2, "eval_s": 1.0}}))
+    return cfg, path
+
+
+def test_results_json_holds_no_absolute_path_of_the_run(tmp_path):
+    out = tmp_path / "bench"
+    cfg, path = _one_evaluation(out)
     command = [str(Path(sys.executable).parent / "lerobot-eval"), f"--output_dir={path.parent}"]
     (out / COMMAND_LOG).write_text(
         json.dumps({"job": "eval", "command": command, "log": f"{out}/logs/e.log"}) + "\n"
@@ -54,10 +60,7 @@ def test_results_json_holds_no_absolute_path_of_the_run(tmp_path):
 
 def test_table_sums_the_time_of_the_jobs_that_ran_by_kind_and_method(tmp_path):
     out = tmp_path / "bench"
-    cfg = BenchmarkConfig(output_dir=str(out), policies=["dp3"], variations=[1], seeds=[0], report_only=True)
-    path = cfg.eval_dir(METHODS["dp3"], 0, 1) / EVAL_INFO
-    path.parent.mkdir(parents=True)
-    path.write_text(json.dumps({"overall": {"pc_success": 50.0, "n_episodes": 2, "eval_s": 1.0}}))
+    cfg, _ = _one_evaluation(out)
     log = [
         ("record 40 demos", "record", "ran", 360.0),
         ("train dp3 seed 0", "train", "ran", 3600.0),

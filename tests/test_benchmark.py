@@ -8,6 +8,7 @@ import json
 import os
 import sys
 import time
+from datetime import datetime
 from pathlib import Path
 
 import draccus
@@ -21,12 +22,12 @@ from lerobot_objectcentric.benchmark.jobs import (
     COMMAND_LOG,
     EVAL_INFO,
     Job,
-    _time_left,
     checkpoint_step,
     eval_job,
+    time_left,
     train_job,
 )
-from lerobot_objectcentric.benchmark.launchers import SlurmConfig, SubmititLauncher
+from lerobot_objectcentric.benchmark.launchers import LocalLauncher, SlurmConfig, SubmititLauncher
 from lerobot_objectcentric.benchmark.report import summarise
 from lerobot_objectcentric.benchmark.run import plan
 
@@ -235,9 +236,9 @@ def test_time_left_averages_finished_jobs_of_the_same_key():
     done = [Job("eval", f"e{i}", lambda: True, list, "eval/a") for i in range(2)]
     done[0].duration_s, done[1].duration_s = 60.0, 120.0
     pending = [Job("eval", "e3", lambda: False, list, "eval/a")]
-    assert _time_left(pending, done) == "~1m30s left"
+    assert time_left(pending, done) == "~1m30s left"
     pending.append(Job("train", "t", lambda: False, list, "train/a"))
-    assert _time_left(pending, done) == "~1m30s left + 1 job(s) of kinds not yet timed"
+    assert time_left(pending, done) == "~1m30s left + 1 job(s) of kinds not yet timed"
 
 
 def _tiny(out: Path, **kwargs) -> BenchmarkConfig:
@@ -356,6 +357,48 @@ def _file_job(name: str, out: Path, after: tuple[str, ...] = (), fail: bool = Fa
     return Job("eval", name, (out / name).exists, lambda: [sys.executable, "-c", code], after=after)
 
 
+def _meeting_job(name: str, other: str, out: Path) -> Job:
+    """A job that says it started, then waits (at most 30 s) for job `other` to say so: both succeed only
+    when they run at the same time."""
+    code = (
+        "import pathlib, sys, time; out = pathlib.Path(sys.argv[1]); "
+        f"(out / '{name}.started').write_text('x'); deadline = time.time() + 30\n"
+        f"while not (out / '{other}.started').exists():\n"
+        "    if time.time() > deadline: sys.exit(1)\n"
+        "    time.sleep(0.05)\n"
+        f"(out / '{name}').write_text('x')"
+    )
+    return Job("eval", name, (out / name).exists, lambda: [sys.executable, "-c", code, str(out)])
+
+
+def test_local_launcher_runs_independent_jobs_side_by_side(tmp_path):
+    jobs = [_meeting_job("b", "c", tmp_path), _meeting_job("c", "b", tmp_path)]
+    jobs.append(_file_job("d", tmp_path, after=("b", "c")))
+    records = LocalLauncher(max_jobs=2, poll_s=0.05).run(jobs, tmp_path, {})
+    assert [(r["job"], r["status"]) for r in records] == [("b", "ran"), ("c", "ran"), ("d", "ran")]
+    logged = [json.loads(line) for line in (tmp_path / COMMAND_LOG).read_text().splitlines()]
+    assert [r["job"] for r in logged][-1] == "d"
+    assert all(datetime.fromisoformat(r["finished"]).tzinfo is not None for r in logged)
+
+
+def test_local_launcher_lets_running_jobs_finish_after_a_failure_and_starts_nothing_new(tmp_path):
+    slow = "import pathlib, sys, time; time.sleep(1.0); pathlib.Path(sys.argv[1]).write_text('x')"
+    jobs = [
+        _file_job("a", tmp_path, fail=True),
+        Job("eval", "s", (tmp_path / "s").exists, lambda: [sys.executable, "-c", slow, str(tmp_path / "s")]),
+        _file_job("after_a", tmp_path, after=("a",)),
+        _file_job("later", tmp_path),
+    ]
+    with pytest.raises(RuntimeError, match=r"a failed; log .*logs/a\.log") as failure:
+        LocalLauncher(max_jobs=2, poll_s=0.05).run(jobs, tmp_path, {})
+    assert "exit code 1" in str(failure.value.__cause__)
+    ran = [json.loads(line)["job"] for line in (tmp_path / COMMAND_LOG).read_text().splitlines()]
+    assert ran == ["s"]  # the job beside the failed one finished and was logged; nothing new started
+    assert not (tmp_path / "after_a").exists() and not (tmp_path / "later").exists()
+    with pytest.raises(ValueError, match="local_jobs must be >= 1"):
+        LocalLauncher(max_jobs=0)
+
+
 @pytest.mark.slow  # each submitit job is a fresh Python that imports the plugin
 def test_submitit_launcher_runs_each_job_after_the_jobs_it_needs_and_reuses_results(tmp_path):
     (tmp_path / "a").write_text("x")  # already done: reused
@@ -376,7 +419,7 @@ def test_submitit_launcher_runs_each_job_after_the_jobs_it_needs_and_reuses_resu
     ran = [json.loads(line)["job"] for line in (tmp_path / COMMAND_LOG).read_text().splitlines()]
     assert sorted(ran) == ["b", "c", "d"] and ran[-1] == "d"
     assert (tmp_path / "logs" / "d.log").read_text().startswith(sys.executable)
-    with pytest.raises(RuntimeError, match=r"e failed .*logs/e\.log"):
+    with pytest.raises(RuntimeError, match=r"e failed \(job .*\); log .*logs/e\.log"):
         launcher.run([_file_job("e", tmp_path, fail=True)], tmp_path, {})
 
 

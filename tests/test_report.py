@@ -7,7 +7,7 @@ from pathlib import Path
 from lerobot_objectcentric.benchmark import run as benchmark
 from lerobot_objectcentric.benchmark.config import METHODS, BenchmarkConfig
 from lerobot_objectcentric.benchmark.jobs import COMMAND_LOG, EVAL_INFO
-from lerobot_objectcentric.benchmark.report import relative_paths
+from lerobot_objectcentric.benchmark.report import busy_hours, relative_paths
 
 
 def test_relative_paths_strips_the_results_folder_and_the_script_folder(tmp_path):
@@ -62,21 +62,18 @@ def test_table_sums_the_time_of_the_jobs_that_ran_by_kind_and_method(tmp_path):
     out = tmp_path / "bench"
     cfg, _ = _one_evaluation(out)
     log = [
-        ("record 40 demos", "record", "ran", 360.0),
-        ("train dp3 seed 0", "train", "ran", 3600.0),
-        ("train dp3 seed 1", "train", "ran", 1800.0),
-        ("eval dp3 seed 0 variation 1", "eval", "ran", 720.0),
-        ("eval dp3 seed 0 variation 1", "eval", "reused", 0.0),  # reused: took no time
+        ("record 40 demos", "record", "ran", 360.0, "10:06"),
+        ("train dp3 seed 0", "train", "ran", 3600.0, "11:06"),
+        ("train dp3 seed 1", "train", "ran", 1800.0, "10:36"),  # side by side with seed 0
+        ("eval dp3 seed 0 variation 1", "eval", "ran", 720.0, "11:18"),
+        ("eval dp3 seed 0 variation 1", "eval", "reused", 0.0, None),  # reused: took no time
     ]
-    (out / COMMAND_LOG).write_text(
-        "".join(
-            json.dumps(
-                {"job": job, "kind": kind, "status": status, "duration_s": s, "command": [], "log": ""}
-            )
-            + "\n"
-            for job, kind, status, s in log
-        )
-    )
+    records = [
+        {"job": job, "kind": kind, "status": status, "duration_s": s, "command": [], "log": ""}
+        | ({"finished": f"2026-12-16T{end}:00+00:00"} if end else {})
+        for job, kind, status, s, end in log
+    ]
+    (out / COMMAND_LOG).write_text("".join(json.dumps(record) + "\n" for record in records))
     benchmark.run(cfg)
     table = (out / "table.md").read_text().split("## Job time (`commands.jsonl`)")[1]
     rows = [line for line in table.splitlines() if line.startswith("| ")][1:]
@@ -86,3 +83,22 @@ def test_table_sums_the_time_of_the_jobs_that_ran_by_kind_and_method(tmp_path):
         "| train | dp3 | 2 | 1.50 |",
         "| all | | 4 | 1.80 |",
     ]
+    assert "Wall time while jobs ran: 1.30 h for 1.80 h of job time (1.38 jobs side by side" in table
+
+
+def test_busy_hours_is_the_union_of_the_job_intervals():
+    def ran(finished: str, duration_s: float) -> dict:
+        return {"status": "ran", "finished": f"2026-12-16T{finished}+00:00", "duration_s": duration_s}
+
+    # 10:00-11:00 and 10:30-11:30 overlap (1.5 h busy), 13:00-13:30 after an idle gap; the reused and
+    # the untimed (older log) records do not count.
+    commands = [
+        ran("11:00:00", 3600.0),
+        ran("11:30:00", 3600.0),
+        ran("13:30:00", 1800.0),
+        {"status": "reused"},
+        {"status": "ran", "duration_s": 99.0},
+    ]
+    assert busy_hours(commands) == 2.0
+    assert busy_hours([ran("12:00:00", 60.0)]) == 60.0 / 3600
+    assert busy_hours(commands[3:]) is None

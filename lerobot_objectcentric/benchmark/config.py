@@ -41,6 +41,8 @@ class Preset:
             On 2 cores, 2 torch threads next to the data-loader or env workers oversubscribe the CPU and
             OpenMP's waiting makes a training step 5-10x slower than with 1 thread (measured: DP3 cpu
             preset 6.4 s vs 0.56 s per batch of 16, ACT 9.2 s vs 1.6 s).
+        local_jobs: Jobs the local launcher runs at a time. With 1 thread per job, 2 on 2 cores: two ACT
+            trainings side by side took 1.40 s per update each against 1.19 s alone (1.7x the throughput).
     """
 
     configs: str
@@ -55,6 +57,7 @@ class Preset:
     train_overrides: tuple[str, ...] = ()
     val_demos: int = 3
     threads: int | None = None
+    local_jobs: int = 1
 
 
 def job_env(preset: Preset) -> dict[str, str]:
@@ -67,7 +70,9 @@ def job_env(preset: Preset) -> dict[str, str]:
 
 
 PRESETS = {
-    "cpu": Preset("cpu", 40, 20, (0, 1, 2), "cpu", eval_batch_size=2, record_workers=2, threads=1),
+    "cpu": Preset(
+        "cpu", 40, 20, (0, 1, 2), "cpu", eval_batch_size=2, record_workers=2, threads=1, local_jobs=2
+    ),
     "paper": Preset("paper", 40, 40, (0, 1, 2), "cuda", eval_batch_size=8, record_workers=8),
     # For tests: the cpu configs for a few steps, one short episode per variation.
     "tiny": Preset(
@@ -147,8 +152,10 @@ class BenchmarkConfig:
         measure_speed: Time every policy's inference side by side (`speed.json`).
         report_only: Run nothing; write the results folder from the evaluations already on disk, e.g. while
             a long benchmark still runs. Each row is over the seeds its method has finished.
-        launcher: "local" (every job here, one after the other) or "slurm" (every job a Slurm job through
+        launcher: "local" (every job here, `local_jobs` at a time) or "slurm" (every job a Slurm job through
             submitit, independent jobs in parallel; needs the `[slurm]` extra). See `launchers`.
+        local_jobs: Jobs the local launcher runs side by side (each after the jobs it needs); default the
+            preset's (cpu: 2, paper: 1).
         train_gpus: GPUs per training; more than 1 trains with LeRobot's accelerate launch
             (`accelerate launch --multi_gpu --num_processes=N lerobot-train ...`).
         slurm: Resources of each Slurm job (`--slurm.partition`, `--slurm.gpus_per_job`,
@@ -168,12 +175,15 @@ class BenchmarkConfig:
     measure_speed: bool = True
     report_only: bool = False
     launcher: str = "local"
+    local_jobs: int | None = None
     train_gpus: int = 1
     slurm: SlurmConfig = field(default_factory=SlurmConfig)
 
     def __post_init__(self) -> None:
         if self.launcher not in LAUNCHERS:
             raise ValueError(f"launcher must be one of {list(LAUNCHERS)}, got {self.launcher!r}")
+        if self.local_jobs is not None and self.local_jobs < 1:
+            raise ValueError(f"local_jobs must be >= 1, got {self.local_jobs}")
         if self.train_gpus < 1:
             raise ValueError(f"train_gpus must be >= 1, got {self.train_gpus}")
         if self.preset not in PRESETS:
@@ -210,6 +220,9 @@ class BenchmarkConfig:
 
     def curves_file(self, method: Method, seed: int) -> Path:
         return self.out / "curves" / f"{method.name}_seed{seed}.png"
+
+    def jobs_at_a_time(self) -> int:
+        return self.local_jobs or self.settings.local_jobs
 
     def seed_list(self) -> list[int]:
         return list(self.seeds) if self.seeds is not None else list(self.settings.seeds)

@@ -14,10 +14,10 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from datetime import datetime
 from pathlib import Path
 
 from lerobot.utils.constants import CHECKPOINTS_DIR, LAST_CHECKPOINT_LINK, PRETRAINED_MODEL_DIR
-from tqdm import tqdm
 
 TRAIN_CONFIG = "train_config.json"
 EVAL_INFO = "eval_info.json"
@@ -201,8 +201,9 @@ def _format_s(seconds: float) -> str:
     return f"{hours}h{minutes:02d}m" if hours else f"{minutes}m{secs:02d}s"
 
 
-def _time_left(pending: list[Job], finished: list[Job]) -> str:
-    """Estimate from the mean duration of finished jobs with the same key (else the same kind)."""
+def time_left(pending: list[Job], finished: list[Job], slots: int | None = 1) -> str:
+    """Estimate from the mean duration of finished jobs with the same key (else the same kind), for jobs
+    run `slots` at a time (None: all at once, e.g. on a cluster, so the estimate is the job time left)."""
     by_key: dict[str, list[float]] = {}
     for job in finished:
         by_key.setdefault(job.key, []).append(job.duration_s)
@@ -214,13 +215,14 @@ def _time_left(pending: list[Job], finished: list[Job]) -> str:
             total += sum(durations) / len(durations)
         else:
             unknown += 1
-    if unknown:
-        return f"~{_format_s(total)} left + {unknown} job(s) of kinds not yet timed"
-    return f"~{_format_s(total)} left"
+    left = f"~{_format_s(total)} of job time left" if slots is None else f"~{_format_s(total / slots)} left"
+    return f"{left} + {unknown} job(s) of kinds not yet timed" if unknown else left
 
 
-def _last_progress_line(log_path: Path) -> str:
+def last_progress_line(log_path: Path) -> str:
     """The newest tqdm line of a job's log ("Training:  35%|... 420/1200 ..."), for the progress display."""
+    if not log_path.exists():  # a cluster job still waiting in the queue
+        return ""
     with open(log_path, "rb") as log:
         log.seek(max(0, log_path.stat().st_size - 4096))
         text = log.read().decode(errors="replace")
@@ -228,15 +230,9 @@ def _last_progress_line(log_path: Path) -> str:
     return lines[-1][:70] if lines else ""
 
 
-def run_logged(
-    name: str,
-    command: list[str],
-    log_path: Path,
-    env: dict[str, str],
-    show: Callable[[str], None] | None = None,
-) -> float:
-    """Run `command` (job `name`) with its output in `log_path`, passing its newest progress line to `show`
-    as it goes; return its duration [s]. Used by both launchers (inside a submitit job too)."""
+def run_logged(name: str, command: list[str], log_path: Path, env: dict[str, str]) -> float:
+    """Run `command` (job `name`) with its output in `log_path`; return its duration [s]. Used by both
+    launchers (inside a submitit job too)."""
     log_path.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     with open(log_path, "w") as log:
@@ -244,10 +240,7 @@ def run_logged(
         log.flush()
         process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env)
         try:
-            while process.poll() is None:
-                time.sleep(2.0)
-                if show is not None:
-                    show(_last_progress_line(log_path))
+            process.wait()
         finally:
             if process.poll() is None:  # interrupted: stop the child too, its checkpoints stay on disk
                 process.terminate()
@@ -281,44 +274,10 @@ def ran_record(job: Job, command: list[str], log_path: Path, output_dir: Path) -
         "status": "ran",
         "command": command,
         "duration_s": round(job.duration_s, 1),
+        # When the launcher saw it finish: with the durations, the wall time of jobs run side by side.
+        "finished": datetime.now().astimezone().isoformat(timespec="seconds"),
         "log": str(log_path),
     }
     with open(output_dir / COMMAND_LOG, "a") as log:
         log.write(json.dumps(record) + "\n")
     return record
-
-
-def run_jobs(jobs: list[Job], output_dir: Path, env: dict[str, str]) -> list[dict]:
-    """Run the jobs whose results are missing, in order, with a progress bar; return what happened to each.
-
-    Returns:
-        One record per job: name, kind, status ("ran" or "reused"), and for jobs that ran the command,
-        its duration [s] and log file.
-    """
-    records, finished, eta = [], [], "time left: known after the first job"
-    # tqdm's own estimate assumes jobs of equal length; `_time_left` averages per kind of job instead.
-    bar = "{desc}{n_fmt}/{total_fmt} jobs [{elapsed} elapsed]{postfix}"
-    progress = tqdm(total=len(jobs), desc="benchmark", bar_format=bar, dynamic_ncols=True)
-    for index, job in enumerate(jobs):
-        if job.done():
-            tqdm.write(f"[{index + 1}/{len(jobs)}] reuse {job.name}")
-            records.append(reused_record(job))
-            progress.update()
-            continue
-        command = job.command()
-        log_path = log_file(output_dir, job)
-        tqdm.write(f"[{index + 1}/{len(jobs)}] run {job.name}: {' '.join(command)}")
-        progress.set_description(job.name)
-
-        def show(line: str, eta: str = eta) -> None:
-            progress.set_postfix_str(f"{eta} | {line}")
-
-        job.duration_s = run_logged(job.name, command, log_path, env, show)
-        finished.append(job)
-        records.append(ran_record(job, command, log_path, output_dir))
-        progress.update()
-        pending = [j for j in jobs[index + 1 :] if not j.done()]
-        eta = _time_left(pending, finished)
-        progress.set_postfix_str(eta)
-    progress.close()
-    return records

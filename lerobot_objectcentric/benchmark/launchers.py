@@ -1,27 +1,32 @@
-"""Where `lerobot-door-benchmark` runs its jobs: here, one after the other (`LocalLauncher`, the default), or
-as Slurm jobs through submitit (`SubmititLauncher`, `--launcher=slurm`).
+"""Where `lerobot-door-benchmark` runs its jobs: here (`LocalLauncher`, the default, `--local_jobs` at a
+time), or as Slurm jobs through submitit (`SubmititLauncher`, `--launcher=slurm`).
 
-Both run the same commands (`jobs.Job`), reuse the same finished results, and write the logs,
-`commands.jsonl` and every result into the same results folder, so a run can be started on one and resumed
-on the other. The submitit launcher submits a job once the jobs it needs (`Job.after`) are done and builds
-its command only then: a training that resumes, or the checkpoint an evaluation loads, depends on what is
-on disk at that moment. Independent jobs (the trainings of the seeds, the evaluations) run in parallel.
+Both start a job once the jobs it needs (`Job.after`) are done and build its command only then (a training
+that resumes, or the checkpoint an evaluation loads, depends on what is on disk at that moment); both
+reuse the same finished results and write the logs, `commands.jsonl` and every result into the same
+results folder, so a run can be started on one and resumed on the other. Independent jobs (the trainings
+of the seeds, the evaluations) run side by side.
 """
 
 import logging
 import os
 import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+from tqdm import tqdm
+
 from lerobot_objectcentric.benchmark.jobs import (
     Job,
+    last_progress_line,
     log_file,
     ran_record,
     reused_record,
-    run_jobs,
     run_logged,
+    time_left,
 )
 
 LAUNCHERS = ("local", "slurm")
@@ -62,11 +67,102 @@ class Launcher(Protocol):
         ...
 
 
+class Started(Protocol):
+    """A job handed to a launcher: a `concurrent.futures.Future` or a `submitit.Job`."""
+
+    def done(self) -> bool: ...
+
+    def result(self) -> float: ...
+
+
+def run_when_ready(
+    jobs: list[Job],
+    output_dir: Path,
+    start: Callable[[Job, list[str], Path], Started],
+    max_running: int | None,
+    poll_s: float,
+) -> list[dict]:
+    """Start every job whose needed jobs are done, in the order of `jobs`, at most `max_running` at a time
+    (None: no limit), reusing finished results; show the progress; return one record per job.
+
+    After a failure no new job starts; the running ones finish (their results stay valid), then the
+    first failure is raised, as `make -j` does.
+    """
+    records: dict[str, dict] = {}
+    running: dict[str, tuple[Job, Started, list[str], Path]] = {}
+    pending, finished, failures = list(jobs), [], []
+    eta = "time left: known after the first job"
+    # tqdm's own estimate assumes jobs of equal length; `time_left` averages per kind of job instead.
+    bar = "{desc} {n_fmt}/{total_fmt} jobs [{elapsed} elapsed]{postfix}"
+    progress = tqdm(total=len(jobs), desc="benchmark", bar_format=bar, dynamic_ncols=True)
+    try:
+        while (pending and not failures) or running:
+            started = True
+            while started and not failures:  # reusing a result can make further jobs ready
+                started = False
+                for job in [j for j in pending if all(name in records for name in j.after)]:
+                    if job.done():
+                        tqdm.write(f"reuse {job.name}")
+                        pending.remove(job)
+                        records[job.name] = reused_record(job)
+                        progress.update()
+                        started = True
+                    elif max_running is None or len(running) < max_running:
+                        pending.remove(job)
+                        command, log_path = job.command(), log_file(output_dir, job)
+                        tqdm.write(f"run {job.name}: {' '.join(command)}")
+                        running[job.name] = (job, start(job, command, log_path), command, log_path)
+                        started = True
+            if not running:
+                if pending and not failures:
+                    missing = sorted({name for job in pending for name in job.after} - set(records))
+                    raise ValueError(f"jobs wait for jobs that are not planned: {missing}")
+                break
+            time.sleep(poll_s)
+            for name in [name for name, (_, handle, _, _) in running.items() if handle.done()]:
+                job, handle, command, log_path = running.pop(name)
+                try:
+                    job.duration_s = handle.result()
+                except Exception as error:
+                    job_id = getattr(handle, "job_id", None)
+                    where = f" (job {job_id})" if job_id else ""
+                    failures.append((RuntimeError(f"{job.name} failed{where}; log {log_path}"), error))
+                    tqdm.write(f"FAILED {job.name}; log {log_path}")
+                    continue
+                tqdm.write(f"done {job.name} in {job.duration_s:.0f} s")
+                records[name] = ran_record(job, command, log_path, output_dir)
+                finished.append(job)
+                progress.update()
+                waiting = [j for j in pending if not j.done()] + [j for j, *_ in running.values()]
+                eta = time_left(waiting, finished, max_running)
+            progress.set_description(", ".join(running) or "benchmark")
+            newest = [last_progress_line(log_path) for *_, log_path in running.values()]
+            progress.set_postfix_str(" | ".join([eta, *filter(None, newest)]))
+    finally:
+        progress.close()
+    if failures:
+        failure, cause = failures[0]
+        raise failure from cause
+    return [records[job.name] for job in jobs]
+
+
 class LocalLauncher:
-    """Runs the jobs here, one after the other, with a progress bar (`jobs.run_jobs`)."""
+    """Runs the jobs on this machine, `max_jobs` at a time (each job's command in a subprocess)."""
+
+    def __init__(self, max_jobs: int = 1, poll_s: float = 2.0):
+        if max_jobs < 1:
+            raise ValueError(f"local_jobs must be >= 1, got {max_jobs}")
+        self.max_jobs = max_jobs
+        self.poll_s = poll_s
 
     def run(self, jobs: list[Job], output_dir: Path, env: dict[str, str]) -> list[dict]:
-        return run_jobs(jobs, output_dir, {**os.environ, **env})
+        env = {**os.environ, **env}
+        with ThreadPoolExecutor(self.max_jobs) as pool:
+
+            def start(job: Job, command: list[str], log_path: Path) -> Started:
+                return pool.submit(run_logged, job.name, command, log_path, env)
+
+            return run_when_ready(jobs, output_dir, start, self.max_jobs, self.poll_s)
 
 
 def run_command(name: str, command: list[str], log_path: Path, env: dict[str, str]) -> float:
@@ -109,50 +205,23 @@ class SubmititLauncher:
     def run(self, jobs: list[Job], output_dir: Path, env: dict[str, str]) -> list[dict]:
         import submitit  # the optional extra `[slurm]`
 
-        records: dict[str, dict] = {}
-        running: dict[str, tuple[Job, submitit.Job, list[str], Path]] = {}
-        pending = list(jobs)
-        while pending or running:
-            # Reusing a result can make further jobs ready: start jobs until none is.
-            while ready := [j for j in pending if all(name in records for name in j.after)]:
-                for job in ready:
-                    pending.remove(job)
-                    if job.done():
-                        logging.info("reuse %s", job.name)
-                        records[job.name] = reused_record(job)
-                        continue
-                    command, log_path = job.command(), log_file(output_dir, job)
-                    # One executor per job: parameters set for one job must not carry over to the next.
-                    executor = submitit.AutoExecutor(output_dir / "logs" / "submitit", cluster=self.cluster)
-                    executor.update_parameters(**self._resources(job))
-                    submitted = executor.submit(run_command, job.name, command, log_path, env)
-                    logging.info("submitted %s as job %s: %s", job.name, submitted.job_id, " ".join(command))
-                    running[job.name] = (job, submitted, command, log_path)
-            if not running:
-                if pending:
-                    missing = sorted({name for job in pending for name in job.after} - set(records))
-                    raise ValueError(f"jobs wait for jobs that are not planned: {missing}")
-                break
-            time.sleep(self.slurm.poll_s)
-            for name in [name for name, (_, submitted, _, _) in running.items() if submitted.done()]:
-                job, submitted, command, log_path = running.pop(name)
-                try:
-                    job.duration_s = submitted.result()
-                except Exception as error:
-                    raise RuntimeError(
-                        f"{job.name} failed (job {submitted.job_id}); log {log_path}"
-                    ) from error
-                logging.info("done %s in %.0f s", job.name, job.duration_s)
-                records[name] = ran_record(job, command, log_path, output_dir)
-        return [records[job.name] for job in jobs]
+        def start(job: Job, command: list[str], log_path: Path) -> Started:
+            # One executor per job: parameters set for one job must not carry over to the next.
+            executor = submitit.AutoExecutor(output_dir / "logs" / "submitit", cluster=self.cluster)
+            executor.update_parameters(**self._resources(job))
+            submitted = executor.submit(run_command, job.name, command, log_path, env)
+            logging.info("submitted %s as job %s", job.name, submitted.job_id)
+            return submitted
+
+        return run_when_ready(jobs, output_dir, start, None, self.slurm.poll_s)
 
 
 def make_launcher(
-    name: str, slurm: SlurmConfig, train_gpus: int, use_gpus: bool
+    name: str, slurm: SlurmConfig, train_gpus: int, use_gpus: bool, local_jobs: int = 1
 ) -> LocalLauncher | SubmititLauncher:
-    """The launcher of `--launcher=<name>`."""
+    """The launcher of `--launcher=<name>` (`local_jobs`: jobs the local one runs at a time)."""
     if name == "local":
-        return LocalLauncher()
+        return LocalLauncher(local_jobs)
     if name == "slurm":
         return SubmititLauncher(slurm, train_gpus, use_gpus)
     raise ValueError(f"launcher must be one of {LAUNCHERS}, got {name!r}")

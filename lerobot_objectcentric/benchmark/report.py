@@ -264,10 +264,30 @@ def _plural(noun: str, items: list) -> str:
     return f"{noun}{'s' if len(items) > 1 else ''} {', '.join(map(str, items))}"
 
 
+def busy_hours(commands: list[dict]) -> float | None:
+    """Wall time [h] during which at least one job ran: the union of the jobs' intervals, from the command
+    log records that carry a `finished` time (None without any). Idle gaps between invocations do not
+    count, so job time / busy time is how many jobs ran side by side on average."""
+    intervals = sorted(
+        (end - c["duration_s"], end)
+        for c in commands
+        if c.get("status") == "ran" and "finished" in c
+        for end in [dt.datetime.fromisoformat(c["finished"]).timestamp()]
+    )
+    if not intervals:
+        return None
+    busy, (start, end) = 0.0, intervals[0]
+    for next_start, next_end in intervals[1:]:
+        if next_start > end:
+            busy, start = busy + end - start, next_start
+        end = max(end, next_end)
+    return (busy + end - start) / 3600
+
+
 def job_time_table(results: dict) -> str:
     """Hours the jobs that ran took, by kind and method, summed from the command log (also those of earlier
-    invocations that this run reused): where a benchmark's time goes. The local launcher runs one job at a
-    time; Slurm jobs and separate invocations may overlap, so the sum can exceed the wall time."""
+    invocations that this run reused): where a benchmark's time goes. Jobs run side by side (`--local_jobs`,
+    Slurm, separate invocations), so the sum can exceed the wall time, which follows the table."""
     totals: dict[tuple[str, str], list[float]] = {}
     for command in results["commands"]:
         if command.get("status") != "ran":  # reused, failed, or a log older than the status field
@@ -280,6 +300,14 @@ def job_time_table(results: dict) -> str:
         lines.append(f"| {kind} | {method or '-'} | {len(durations)} | {sum(durations) / 3600:.2f} |")
     total = sum(sum(d) for d in totals.values()) / 3600
     lines.append(f"| all | | {sum(len(d) for d in totals.values())} | {total:.2f} |")
+    timed = [c for c in results["commands"] if c.get("status") == "ran" and "finished" in c]
+    if timed:
+        hours = sum(c["duration_s"] for c in timed) / 3600
+        busy = busy_hours(timed)
+        lines.append(
+            f"\nWall time while jobs ran: {busy:.2f} h for {hours:.2f} h of job time ({hours / busy:.2f} jobs "
+            f"side by side on average; the {len(timed)} jobs whose log records when they finished)."
+        )
     return "\n".join(lines)
 
 

@@ -160,7 +160,8 @@ def run(cfg: BenchmarkConfig, launcher: Launcher | None = None) -> dict:
     cfg.out.mkdir(parents=True, exist_ok=True)
     env = job_env(cfg.settings)
     if launcher is None:
-        launcher = make_launcher(cfg.launcher, cfg.slurm, cfg.train_gpus, cfg.device_name() != "cpu")
+        use_gpus = cfg.device_name() != "cpu"
+        launcher = make_launcher(cfg.launcher, cfg.slurm, cfg.train_gpus, use_gpus, cfg.jobs_at_a_time())
     this_run = [] if cfg.report_only else launcher.run(plan(cfg), cfg.out, env)
     results = report.write_results(cfg, this_run)
     print("\n\n".join([report.success_table(results), *report.transfer_sections(results)]))

@@ -150,6 +150,7 @@ class SweepConfig:
         episodes: Episodes per cell; default the grid's.
         output_dir: Default `<benchmark_dir>/sweep/<grid>`, with `_<robot>` appended on another arm.
         report_only: Run nothing; write `sweep.json` and the figures from the cells already on disk.
+        local_jobs: Cells evaluated side by side; default the preset's (cpu: 2).
     """
 
     benchmark_dir: str = "outputs/benchmark/cpu"
@@ -162,6 +163,7 @@ class SweepConfig:
     episodes: int | None = None
     output_dir: str | None = None
     report_only: bool = False
+    local_jobs: int | None = None
 
     def __post_init__(self) -> None:
         if self.grid not in GRIDS:
@@ -188,7 +190,12 @@ class SweepConfig:
         return self.episodes or GRIDS[self.grid].episodes
 
     def benchmark(self) -> BenchmarkConfig:
-        return BenchmarkConfig(preset=self.preset, output_dir=self.benchmark_dir, policies=self.policies)
+        return BenchmarkConfig(
+            preset=self.preset,
+            output_dir=self.benchmark_dir,
+            policies=self.policies,
+            local_jobs=self.local_jobs,
+        )
 
     def cell_dir(self, method: str, axis: str, cell: Cell) -> Path:
         return self.out / "eval" / method / f"seed{self.seed}" / axis / cell.name
@@ -256,7 +263,8 @@ def run(cfg: SweepConfig) -> dict:
 
     cfg.out.mkdir(parents=True, exist_ok=True)
     if not cfg.report_only:
-        LocalLauncher().run(plan(cfg), cfg.out, job_env(PRESETS[cfg.preset]))
+        launcher = LocalLauncher(cfg.benchmark().jobs_at_a_time())
+        launcher.run(plan(cfg), cfg.out, job_env(PRESETS[cfg.preset]))
     results = sweep_report.write(cfg)
     print(f"Sweep results in {cfg.out.resolve()}")
     return results

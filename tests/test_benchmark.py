@@ -278,15 +278,23 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(tmp_path
     assert all(
         s["chunk_ms"] > 0 and s["control_steps_per_s"] > 0 for s in results["speed"]["policies"].values()
     )
+    # Two jobs at a time (the tiny preset's `local_jobs`), each after the jobs it needs, the timing last.
     ran = [json.loads(line) for line in (out / COMMAND_LOG).read_text().splitlines()]
-    assert [r["kind"] for r in ran] == [
-        *("record", "record"),
-        *("train", "curves", "eval", "eval") * 2,
-        "speed",
-    ]
-    assert ran[2]["command"][0].endswith("lerobot-train") and ran[4]["command"][0].endswith("lerobot-eval")
+    order = [r["job"] for r in ran]
+    assert sorted(r["kind"] for r in ran) == sorted(
+        ["record"] * 2 + ["train", "curves", "eval", "eval"] * 2 + ["speed"]
+    )
+    for method in ("act", "dp3"):
+        trained = order.index(f"train {method} seed 0")
+        assert order.index("record 2 demos") < trained < order.index(f"curves {method} seed 0")
+        assert all(trained < order.index(f"eval {method} seed 0 variation {v}") for v in (1, 2))
+    assert order[-1] == "inference speed"
+    by_kind = {r["kind"]: r for r in ran}
+    assert by_kind["train"]["command"][0].endswith("lerobot-train")
+    assert by_kind["eval"]["command"][0].endswith("lerobot-eval")
     # The held-out demos have their own seeds; each training has its curves, listed in results.json.
-    assert "--seed=50000" in ran[1]["command"] and "--seed=0" in ran[0]["command"]
+    records = {r["job"]: r["command"] for r in ran}
+    assert "--seed=50000" in records["record 1 validation demos"] and "--seed=0" in records["record 2 demos"]
     assert results["curves"] == ["curves/act_seed0.png", "curves/dp3_seed0.png"]
     for method in ("act", "dp3"):
         numbers = json.loads((out / f"curves/{method}_seed0.json").read_text())
@@ -379,6 +387,23 @@ def test_local_launcher_runs_independent_jobs_side_by_side(tmp_path):
     logged = [json.loads(line) for line in (tmp_path / COMMAND_LOG).read_text().splitlines()]
     assert [r["job"] for r in logged][-1] == "d"
     assert all(datetime.fromisoformat(r["finished"]).tzinfo is not None for r in logged)
+
+
+def test_local_launcher_runs_a_job_marked_alone_with_no_other_beside_it(tmp_path):
+    # b waits up to 30 s for c to start beside it (see `_meeting_job`); the timing job t, needed by
+    # nothing and marked alone, may start only when no job runs, and nothing may start beside it (it looks
+    # after 1 s, time for a job started with it to say so).
+    probe = "import pathlib, sys, time; out = pathlib.Path(sys.argv[1]); time.sleep(1.0); "
+    probe += "busy = sorted(p.stem for p in out.glob('*.started') if not (out / p.stem).exists()); "
+    probe += "(out / 't').write_text(','.join(busy))"
+    timing = Job("speed", "t", (tmp_path / "t").exists, lambda: [sys.executable, "-c", probe, str(tmp_path)])
+    timing.alone = True
+    jobs = [timing, _meeting_job("b", "c", tmp_path), _meeting_job("c", "b", tmp_path)]
+    records = LocalLauncher(max_jobs=2, poll_s=0.05).run(jobs, tmp_path, {})
+    assert [r["status"] for r in records] == ["ran"] * 3
+    assert (tmp_path / "t").read_text() == ""  # b and c were not running while t ran
+    ran = [json.loads(line)["job"] for line in (tmp_path / COMMAND_LOG).read_text().splitlines()]
+    assert ran[0] == "t" and sorted(ran[1:]) == ["b", "c"]
 
 
 def test_local_launcher_lets_running_jobs_finish_after_a_failure_and_starts_nothing_new(tmp_path):

@@ -78,7 +78,7 @@ PRESETS = {
     "tiny": Preset(
         "cpu", 2, 1, (0,), "cpu", 1, 1, episode_length=60, eval_episode_length=15,
         train_overrides=("--steps=2", "--save_freq=2", "--log_freq=1", "--batch_size=2", "--num_workers=0"),
-        val_demos=1, threads=1,
+        val_demos=1, threads=1, local_jobs=2,
     ),
 }  # fmt: skip
 
@@ -155,7 +155,7 @@ class BenchmarkConfig:
         launcher: "local" (every job here, `local_jobs` at a time) or "slurm" (every job a Slurm job through
             submitit, independent jobs in parallel; needs the `[slurm]` extra). See `launchers`.
         local_jobs: Jobs the local launcher runs side by side (each after the jobs it needs); default the
-            preset's (cpu: 2, paper: 1).
+            preset's (cpu and tiny: 2, paper: 1).
         train_gpus: GPUs per training; more than 1 trains with LeRobot's accelerate launch
             (`accelerate launch --multi_gpu --num_processes=N lerobot-train ...`).
         slurm: Resources of each Slurm job (`--slurm.partition`, `--slurm.gpus_per_job`,

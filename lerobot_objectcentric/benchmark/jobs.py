@@ -45,6 +45,7 @@ class Job:
         key: Groups jobs of similar duration for the time-left estimate, e.g. "train/act".
         after: Names of the jobs whose results this one needs (a launcher that runs jobs in parallel starts it,
             and builds its command, only once they are done).
+        alone: Runs with no other job beside it (a timing, which other jobs on the machine would distort).
     """
 
     kind: str
@@ -53,6 +54,7 @@ class Job:
     command: Callable[[], list[str]]
     key: str = ""
     after: tuple[str, ...] = ()
+    alone: bool = False
     duration_s: float | None = field(default=None, init=False)
 
 
@@ -192,7 +194,7 @@ def speed_job(spec_path: Path, spec: dict, output: Path, after: tuple[str, ...] 
         spec_path.write_text(json.dumps(spec, indent=2))
         return [sys.executable, "-m", "lerobot_objectcentric.benchmark.speed", str(spec_path), str(output)]
 
-    return Job("speed", "inference speed", done, command, "speed", after)
+    return Job("speed", "inference speed", done, command, "speed", after, alone=True)
 
 
 def _format_s(seconds: float) -> str:

@@ -75,6 +75,16 @@ class Started(Protocol):
     def result(self) -> float: ...
 
 
+def _may_start(job: Job, running: list[Job], max_running: int | None) -> bool:
+    """On this machine (`max_running` set): a free slot, and no job that must run alone on either side. On a
+    cluster (None) every job has its own resources."""
+    if max_running is None or not running:
+        return True
+    if job.alone or any(other.alone for other in running):
+        return False
+    return len(running) < max_running
+
+
 def run_when_ready(
     jobs: list[Job],
     output_dir: Path,
@@ -83,7 +93,8 @@ def run_when_ready(
     poll_s: float,
 ) -> list[dict]:
     """Start every job whose needed jobs are done, in the order of `jobs`, at most `max_running` at a time
-    (None: no limit), reusing finished results; show the progress; return one record per job.
+    (None: no limit, a cluster), a job marked `alone` with none beside it (here), reusing finished results;
+    show the progress; return one record per job.
 
     After a failure no new job starts; the running ones finish (their results stay valid), then the
     first failure is raised, as `make -j` does.
@@ -107,7 +118,7 @@ def run_when_ready(
                         records[job.name] = reused_record(job)
                         progress.update()
                         started = True
-                    elif max_running is None or len(running) < max_running:
+                    elif _may_start(job, [j for j, *_ in running.values()], max_running):
                         pending.remove(job)
                         command, log_path = job.command(), log_file(output_dir, job)
                         tqdm.write(f"run {job.name}: {' '.join(command)}")

@@ -14,6 +14,9 @@ occlusion:
   with the gripper, whose pose the state gives exactly; it is released where the gripper opens again, or
   closes past `empty_width` (on nothing: it missed or lost the handle), and the next estimate with a
   confident point takes over.
+- A gripper closed on nothing may still move the door (its fingers hook the handle and pull), so while it
+  is closed and holds no p*, p* is the per-step estimate whenever that has a confident point: holding an
+  estimate is only safe while the door is still.
 
 All functions are pure: the policy keeps the returned `ContactTrack` between calls and drops it at reset.
 """
@@ -104,8 +107,10 @@ def track_contact_point(
     new_offset = (rotation.transpose(-1, -2) @ (track.point - position).unsqueeze(-1)).squeeze(-1)
     offset = torch.where(grasps[:, None], new_offset, track.offset)
     held = position + (rotation @ offset.unsqueeze(-1)).squeeze(-1)
-    # Until some estimate rests on a confident point (evidence 0), p* follows the per-step estimate.
-    better = ~attached & (confident >= evidence)
+    # Until some estimate rests on a confident point (evidence 0), p* follows the per-step estimate; so it
+    # does while the gripper is closed on nothing (the door may be moving).
+    shut = (gripper_pose[:, 9] < grasp_width) & (confident > 0)
+    better = ~attached & ((confident >= evidence) | shut)
     point = torch.where(attached[:, None], held, torch.where(better[:, None], candidate, track.point))
     evidence = torch.where(better, confident, evidence)
     return ContactTrack(point, evidence, attached, offset)

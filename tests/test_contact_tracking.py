@@ -33,6 +33,13 @@ def step(track, candidate, confident, state):
     )
 
 
+def empty_step(track, candidate, confident, state):
+    """`step` with the 0.5 cm empty width: a gripper shut tighter holds nothing."""
+    return track_contact_point(
+        track, torch.tensor([candidate]), torch.tensor([confident]), state, GRASP_WIDTH, RADIUS, 0.005
+    )
+
+
 FAR = gripper([0.0, 0.0, 0.6])
 
 
@@ -101,11 +108,6 @@ def test_a_gripper_that_closes_past_the_handle_lets_go_of_p_star():
     """A missed grasp closes the fingers fully: p* must not ride along with the empty gripper (seed 1 at
     x 0.65, y 0.3, yaw -30 dragged p* 10 cm off the handle that way)."""
 
-    def empty_step(track, candidate, confident, state):
-        return track_contact_point(
-            track, torch.tensor([candidate]), torch.tensor([confident]), state, GRASP_WIDTH, RADIUS, 0.005
-        )
-
     track = empty_step(None, [0.5, 0.1, 0.4], 9, FAR)
     track = empty_step(track, [0.5, 0.1, 0.4], 5, gripper([0.46, 0.1, 0.4], width=0.015))  # still closing
     assert track.attached.all()
@@ -113,6 +115,22 @@ def test_a_gripper_that_closes_past_the_handle_lets_go_of_p_star():
     assert not track.attached.any()
     track = empty_step(track, [0.51, 0.1, 0.4], 4, gripper([0.40, 0.1, 0.4], width=0.0))  # pulls back empty
     torch.testing.assert_close(track.point, torch.tensor([[0.51, 0.1, 0.4]]))  # the cloud's estimate again
+
+
+def test_a_gripper_closed_on_nothing_follows_the_moving_door():
+    """Fingers shut beside the handle can hook it and pull the door open: the held estimate goes stale, so
+    p* follows the per-step estimate, even one resting on fewer points (seed 1 at x 0.65, y 0.3, yaw -30:
+    p* held 6 cm behind the opening door, 3-4 of 10 episodes opened; following it, 10 of 10)."""
+    track = empty_step(None, [0.5, 0.1, 0.4], 8, FAR)
+    shut = gripper([0.45, 0.1, 0.4], width=0.0)  # closed, next to the handle, holding nothing
+    for y in (0.11, 0.12, 0.13):  # the handle moves with the door, half hidden by the fingers
+        track = empty_step(track, [0.5, y, 0.4], 3, shut)
+        torch.testing.assert_close(track.point, torch.tensor([[0.5, y, 0.4]]))
+    assert not track.attached.any()
+    track = empty_step(track, [0.9, 0.9, 0.9], 0, shut)  # no confident point: nothing to follow
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.13, 0.4]]))
+    track = empty_step(track, [0.5, 0.2, 0.4], 2, FAR)  # open again: the evidence rule holds as before
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.13, 0.4]]))
 
 
 def test_batch_rows_are_tracked_independently():

@@ -65,6 +65,7 @@ def test_table_sums_the_time_of_the_jobs_that_ran_by_kind_and_method(tmp_path):
         ("record 40 demos", "record", "ran", 360.0, "10:06"),
         ("train dp3 seed 0", "train", "ran", 3600.0, "11:06"),
         ("train dp3 seed 1", "train", "ran", 1800.0, "10:36"),  # side by side with seed 0
+        ("eval dp3 seed 0 variation 1", "eval", "ran", 9999.0, None),  # run again below: not counted
         ("eval dp3 seed 0 variation 1", "eval", "ran", 720.0, "11:18"),
         ("eval dp3 seed 0 variation 1", "eval", "reused", 0.0, None),  # reused: took no time
     ]

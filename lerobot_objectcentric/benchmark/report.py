@@ -286,12 +286,13 @@ def busy_hours(commands: list[dict]) -> float | None:
 
 def job_time_table(results: dict) -> str:
     """Hours the jobs that ran took, by kind and method, summed from the command log (also those of earlier
-    invocations that this run reused): where a benchmark's time goes. Jobs run side by side (`--local_jobs`,
-    Slurm, separate invocations), so the sum can exceed the wall time, which follows the table."""
+    invocations that this run reused; a job run again counts once, with its last run, whose result is in
+    the folder): where a benchmark's time goes. Jobs run side by side (`--local_jobs`, Slurm, separate
+    invocations), so the sum can exceed the wall time, which follows the table."""
+    # Reused, failed, or a log older than the status field: no time to count.
+    latest = {c["job"]: c for c in results["commands"] if c.get("status") == "ran"}
     totals: dict[tuple[str, str], list[float]] = {}
-    for command in results["commands"]:
-        if command.get("status") != "ran":  # reused, failed, or a log older than the status field
-            continue
+    for command in latest.values():
         words = command["job"].split()
         method = words[1] if len(words) > 1 and words[1] in METHODS else ""
         totals.setdefault((command["kind"], method), []).append(command["duration_s"])
@@ -300,7 +301,7 @@ def job_time_table(results: dict) -> str:
         lines.append(f"| {kind} | {method or '-'} | {len(durations)} | {sum(durations) / 3600:.2f} |")
     total = sum(sum(d) for d in totals.values()) / 3600
     lines.append(f"| all | | {sum(len(d) for d in totals.values())} | {total:.2f} |")
-    timed = [c for c in results["commands"] if c.get("status") == "ran" and "finished" in c]
+    timed = [c for c in latest.values() if "finished" in c]
     if timed:
         hours = sum(c["duration_s"] for c in timed) / 3600
         busy = busy_hours(timed)

@@ -22,6 +22,18 @@ def test_resample_gives_exact_count_of_input_points(num_in, num_out, seed):
         np.testing.assert_allclose(out[:num_in], points.astype(np.float32))
 
 
+@pytest.mark.parametrize("num_in", [2, 3, 5, 31, 33])
+def test_resample_downsamples_clouds_smaller_than_the_fps_tree(num_in):
+    """The bucket FPS's k-d tree (32 leaves) is made smaller for a cloud of fewer points."""
+    points = np.random.default_rng(num_in).normal(size=(num_in, 3)).astype(np.float32)
+    for num_out in sorted({1, num_in - 1}):
+        out = resample_points(points, num_out)
+        # Distinct input points (FPS never picks a point twice), the same ones on every call.
+        index = [int(np.flatnonzero((points == row).all(axis=1))[0]) for row in out]
+        assert len(set(index)) == num_out
+        np.testing.assert_array_equal(resample_points(points, num_out), out)
+
+
 def test_resample_is_deterministic():
     points = np.random.default_rng(0).normal(size=(50, 3))
     np.testing.assert_array_equal(resample_points(points, 80, seed=3), resample_points(points, 80, seed=3))

@@ -59,7 +59,9 @@ def farthest_point_sample(points: np.ndarray, num_points: int, rng: np.random.Ge
     if len(points) <= num_points:
         extra = rng.integers(0, len(points), size=num_points - len(points))
         return np.concatenate([points, points[extra]]).astype(np.float32)
-    index = fpsample.bucket_fps_kdline_sampling(points, num_points, h=FPS_TREE_HEIGHT, start_idx=0)
+    # The tree cannot have more leaves than points (a cloud of a few points, e.g. a door seen edge-on).
+    height = min(FPS_TREE_HEIGHT, int(np.log2(len(points))))
+    index = fpsample.bucket_fps_kdline_sampling(points, num_points, h=height, start_idx=0)
     return points[index].astype(np.float32)
 
 

@@ -68,3 +68,40 @@ def resample_points(
     if as_tensor:
         return torch.from_numpy(np.asarray(array)).to(device=points.device, dtype=points.dtype)
     return array.astype(np.float32)
+
+
+def occlude_spheres(
+    points: Tensor, labels: Tensor, centres: Tensor, radii: Tensor, min_visible: int = 16
+) -> tuple[Tensor, Tensor]:
+    """Hides each cloud's points inside a sphere, as an arm between the camera and the handle does.
+
+    A training-time augmentation: hidden points are replaced by copies of visible ones drawn at random (torch's
+    global generator), so the batch keeps its shape and each cloud only points it would show. A cloud with
+    fewer than `min_visible` points left outside its sphere is returned unchanged.
+
+    Args:
+        points: (B, N, 3) clouds [m]. labels: (B, N) per-point labels, carried with their points.
+        centres: (B, 3) sphere centres [m]. radii: (B,) sphere radii [m] (0 hides nothing).
+        min_visible: fewest points (>= 1) a cloud must keep to be occluded.
+
+    Returns:
+        (B, N, 3) clouds and (B, N) labels.
+    """
+    if points.ndim != 3 or points.shape[-1] != 3 or labels.shape != points.shape[:2]:
+        raise ValueError(
+            f"points must be (B, N, 3) and labels (B, N), got {tuple(points.shape)} and {tuple(labels.shape)}"
+        )
+    if min_visible < 1:
+        raise ValueError(f"min_visible must be >= 1, got {min_visible}")
+    if centres.shape != (points.shape[0], 3) or radii.shape != points.shape[:1]:
+        raise ValueError(
+            f"centres must be ({points.shape[0]}, 3) and radii ({points.shape[0]},), got "
+            f"{tuple(centres.shape)} and {tuple(radii.shape)}"
+        )
+    hidden = (points - centres[:, None]).norm(dim=-1) < radii[:, None]  # (B, N)
+    hidden &= ((~hidden).sum(dim=1) >= min_visible)[:, None]
+    visible = (~hidden).to(points.dtype)
+    copies = torch.multinomial(visible, points.shape[1], replacement=True)  # (B, N) visible indices
+    own = torch.arange(points.shape[1], device=points.device).expand_as(copies)
+    index = torch.where(hidden, copies, own)
+    return points.gather(1, index[..., None].expand_as(points)), labels.gather(1, index)

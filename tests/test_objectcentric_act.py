@@ -141,6 +141,41 @@ def test_forward_backward_shapes_and_every_parameter_gets_a_gradient():
     assert chunk.shape == (1, CHUNK, 10)
 
 
+def test_votes_train_on_occluded_clouds_and_give_the_contact_point():
+    """With the vote head and occlusion the loss reports the vote error, every parameter gets a gradient, and
+    a few steps on one batch bring the votes of the points near p* onto it."""
+    policy, preprocessor, _ = make_policy(
+        contact_votes=True, occlusion_probability=0.5, optimizer_lr_segmentation=3e-3
+    )
+    batch = preprocessor(make_batch())
+    policy.train()
+    loss, loss_dict = policy.forward(batch)
+    loss.backward()
+    assert [name for name, p in policy.named_parameters() if p.grad is None] == []
+    first = loss_dict["vote_error_m"]
+    optimizer = torch.optim.Adam(policy.parameters(), lr=3e-3)
+    for _ in range(60):
+        optimizer.zero_grad()
+        policy.forward(batch)[0].backward()
+        optimizer.step()
+    assert policy.forward(batch)[1]["vote_error_m"] < 0.5 * first
+
+
+def test_occlusion_is_training_only():
+    policy, preprocessor, _ = make_policy(occlusion_probability=1.0)
+    batch = preprocessor(make_batch())
+    policy.eval()
+    torch.manual_seed(0)
+    first = policy.forward(batch)[1]["segmentation_nll"]
+    torch.manual_seed(1)
+    assert policy.forward(batch)[1]["segmentation_nll"] == first
+    policy.train()
+    torch.manual_seed(0)
+    occluded = policy.forward(batch)[1]["segmentation_nll"]
+    torch.manual_seed(1)
+    assert policy.forward(batch)[1]["segmentation_nll"] != occluded
+
+
 def test_cvae_loss_sends_no_gradient_into_the_pointnet():
     policy, preprocessor, _ = make_policy(segmentation_loss_weight=0.0)
     policy.train()
@@ -255,8 +290,8 @@ def test_bfloat16_inference_is_close_to_float32_and_follows_weight_updates():
 
 @pytest.mark.parametrize(
     "overrides",
-    [{}, {"contact_point_mode": "topk_mean"}, {"contact_source": "oracle"}],
-    ids=["argmax", "topk_mean", "oracle"],
+    [{}, {"contact_point_mode": "topk_mean"}, {"contact_source": "oracle"}, {"contact_votes": True}],
+    ids=["argmax", "topk_mean", "oracle", "votes"],
 )
 def test_predicted_chunk_moves_with_the_scene(overrides):
     """Equivariance (random weights): a rigid motion of the scene about the vertical moves the base-frame chunk
@@ -309,7 +344,7 @@ def test_tracked_contact_point_survives_a_hidden_handle(tracking):
     hidden = torch.full_like(visible, -5.0)
     hidden[0, 0] = -2.0  # a panel point, at probability 0.14
     scores = iter([visible, hidden])
-    policy._contact_scores = lambda normalized: next(scores)
+    policy._segment = lambda points, normalized, rotation: (next(scores), points)
     seen = policy.predict_action_chunk(obs)
     after = policy.predict_action_chunk(obs)
     assert torch.equal(seen, after) == tracking
@@ -414,6 +449,9 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"tracking_attach_radius": -0.1}, "tracking_attach_radius"),
         ({"tracking_empty_width": 0.03}, r"tracking_empty_width. must be in \[0, tracking_grasp_width\)"),
         ({"n_action_steps": CHUNK + 1}, "n_action_steps"),
+        ({"occlusion_probability": 1.5}, "occlusion_probability"),
+        ({"occlusion_radius": (0.08, 0.03)}, "occlusion_radius"),
+        ({"vote_radius": -0.1}, "vote_radius"),
         ({"crop_box": [[0.0, 0.0, 0.0]]}, "crop_box"),
         ({"scheduler_decay_steps": 10, "scheduler_warmup_steps": 10}, "scheduler_warmup_steps"),
     ],

@@ -6,7 +6,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lerobot_objectcentric.pointcloud import resample_points
+from lerobot_objectcentric.pointcloud import occlude_spheres, resample_points
 
 
 @settings(max_examples=30, deadline=None)
@@ -82,3 +82,28 @@ def test_resample_rejects_bad_input(points, kwargs, match):
 def test_resample_rejects_bad_count():
     with pytest.raises(ValueError, match="num_points must be >= 1"):
         resample_points(np.zeros((10, 3)), 0)
+
+
+def test_occlusion_hides_the_sphere_and_keeps_labels_with_their_points():
+    torch.manual_seed(0)
+    points = torch.rand(3, 200, 3)
+    labels = torch.arange(200.0).expand(3, 200)  # a label that names its point
+    centres = torch.full((3, 3), 0.5)
+    radii = torch.tensor([0.3, 0.0, 10.0])  # hides some / none / all (too few left: unchanged)
+    seen, seen_labels = occlude_spheres(points, labels, centres, radii)
+    assert seen.shape == points.shape and seen_labels.shape == labels.shape
+    assert ((seen[0] - centres[0]).norm(dim=-1) >= 0.3).all()
+    assert torch.equal(seen[1], points[1]) and torch.equal(seen[2], points[2])
+    torch.testing.assert_close(seen, points.gather(1, seen_labels.long()[..., None].expand(-1, -1, 3)))
+    visible = (points[0] - centres[0]).norm(dim=-1) >= 0.3
+    assert torch.equal(seen[0][visible], points[0][visible])  # visible points stay where they were
+
+
+def test_occlusion_bad_shapes_are_rejected():
+    points, labels = torch.rand(2, 10, 3), torch.zeros(2, 10)
+    with pytest.raises(ValueError, match="labels"):
+        occlude_spheres(points, labels[:, :5], torch.zeros(2, 3), torch.zeros(2))
+    with pytest.raises(ValueError, match="radii"):
+        occlude_spheres(points, labels, torch.zeros(2, 3), torch.zeros(3))
+    with pytest.raises(ValueError, match="min_visible"):
+        occlude_spheres(points, labels, torch.zeros(2, 3), torch.zeros(2), min_visible=0)

@@ -19,9 +19,10 @@ def make_net(**overrides) -> PointNetSegmentation:
 
 def test_output_shapes_and_log_probabilities():
     net = make_net()
-    log_probs, transform = net(torch.randn(3, 200, 3))
+    log_probs, transform, votes = net(torch.randn(3, 200, 3))
     assert log_probs.shape == (3, 200, 2)
     assert transform.shape == (3, 16, 16)
+    assert votes is None
     torch.testing.assert_close(log_probs.exp().sum(-1), torch.ones(3, 200))
 
 
@@ -35,8 +36,8 @@ def test_per_point_outputs_follow_a_permutation_of_the_points():
     net = make_net()
     points = torch.randn(2, 100, 3)
     order = torch.randperm(100)
-    log_probs, _ = net(points)
-    permuted, _ = net(points[:, order])
+    log_probs, _, _ = net(points)
+    permuted, _, _ = net(points[:, order])
     torch.testing.assert_close(permuted, log_probs[:, order], atol=1e-5, rtol=1e-5)
 
 
@@ -44,8 +45,8 @@ def test_input_is_normalised_to_the_unit_sphere():
     """Translating and scaling a cloud does not change the segmentation."""
     net = make_net()
     points = torch.randn(2, 100, 3)
-    log_probs, _ = net(points)
-    moved, _ = net(3.7 * points + torch.tensor([1.0, -2.0, 0.5]))
+    log_probs, _, _ = net(points)
+    moved, _, _ = net(3.7 * points + torch.tensor([1.0, -2.0, 0.5]))
     torch.testing.assert_close(moved, log_probs, atol=1e-4, rtol=1e-4)
     unit = PointNetSegmentation.normalize_to_unit_sphere(5 * points + 2)
     torch.testing.assert_close(unit.mean(dim=1), torch.zeros(2, 3), atol=1e-5, rtol=0)
@@ -66,7 +67,7 @@ def test_scores_of_a_cloud_do_not_depend_on_the_rest_of_the_batch():
 
 def test_transforms_start_at_the_identity():
     net = PointNetSegmentation(**SMALL).eval()
-    _, transform = net(torch.randn(2, 50, 3))
+    _, transform, _ = net(torch.randn(2, 50, 3))
     torch.testing.assert_close(transform, torch.eye(16).expand(2, 16, 16))
 
 
@@ -99,3 +100,18 @@ def test_head_computes_the_global_term_once_as_the_concatenated_head_would():
     per_point = torch.cat([local, global_feature.expand(-1, points.shape[1], -1)], dim=-1)
     expected = torch.log_softmax(net.head(per_point), dim=-1)
     torch.testing.assert_close(net(points)[0], expected, atol=1e-5, rtol=0)
+
+
+def test_votes_move_and_scale_with_the_cloud():
+    """Votes are points of the input's frame: translating and scaling the cloud moves them the same way."""
+    net = make_net(vote_head=True)
+    torch.nn.init.normal_(net.vote.weight, std=0.5)
+    points = torch.randn(2, 100, 3)
+    log_probs, _, votes = net(points)
+    assert votes.shape == (2, 100, 3)
+    shift, scale = torch.tensor([1.0, -2.0, 0.5]), 3.7
+    moved_log_probs, _, moved = net(scale * points + shift)
+    torch.testing.assert_close(moved, scale * votes + shift, atol=1e-4, rtol=1e-4)
+    torch.testing.assert_close(moved_log_probs, log_probs, atol=1e-4, rtol=1e-4)
+    order = torch.randperm(100)
+    torch.testing.assert_close(net(points[:, order])[2], votes[:, order], atol=1e-5, rtol=1e-5)

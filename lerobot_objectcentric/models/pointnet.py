@@ -4,6 +4,10 @@ The paper's trunk widths are 64 -> 128 -> 512 -> 2048 (Qi et al. use 64 -> 128 -
 head concatenates each point's 64-D feature (after the feature transform) with the max-pooled global feature
 and classifies every point as non-contact (class 0) or contact (class 1).
 
+An optional vote head (an addition to the paper, `vote_head=True`) regresses from each point's head feature the
+offset to the contact point, as VoteNet's points vote for object centres (Qi et al. 2019): points at the visible
+end of a half-hidden handle bar still point at its middle, where their own mean does not.
+
 Two departures from Qi et al., neither changing what the network can represent:
 - Qi et al.'s shared 1x1 1-D convolutions are written as `nn.Linear` on (B, N, C) tensors (the same map);
   on the CPU this is ~3x faster than PyTorch's convolution kernels.
@@ -65,6 +69,7 @@ class PointNetSegmentation(nn.Module):
         head_widths: Widths of the segmentation head before the 2-class output. Qi et al.: (512, 256, 128).
         input_transform: Whether to apply a learned 3x3 input transform (Qi et al.'s input T-Net).
         num_classes: Output classes per point (2: non-contact = 0, contact = 1).
+        vote_head: Also regress each point's vote for the contact point (`forward`'s third output).
     """
 
     def __init__(
@@ -73,6 +78,7 @@ class PointNetSegmentation(nn.Module):
         head_widths: tuple[int, ...] = (512, 256, 128),
         input_transform: bool = True,
         num_classes: int = 2,
+        vote_head: bool = False,
     ):
         super().__init__()
         if len(widths) < 3 or min(widths) < 1 or not head_widths or min(head_widths) < 1:
@@ -91,15 +97,20 @@ class PointNetSegmentation(nn.Module):
         self.head = nn.Sequential(
             _shared_mlp((local + widths[-1], *head_widths)), nn.Linear(head_widths[-1], num_classes)
         )
+        self.vote = nn.Linear(head_widths[-1], 3) if vote_head else None
 
     @staticmethod
     def normalize_to_unit_sphere(points: Tensor) -> Tensor:
         """Centre (B, N, 3) clouds on their centroid and scale the farthest point to radius 1."""
-        centred = points - points.mean(dim=1, keepdim=True)
-        radius = centred.norm(dim=-1).amax(dim=1).clamp_min(1e-6)  # (B,)
-        return centred / radius[:, None, None]
+        return PointNetSegmentation._unit_sphere(points)[0]
 
-    def forward(self, points: Tensor) -> tuple[Tensor, Tensor]:
+    @staticmethod
+    def _unit_sphere(points: Tensor) -> tuple[Tensor, Tensor]:
+        centred = points - points.mean(dim=1, keepdim=True)
+        radius = centred.norm(dim=-1).amax(dim=1).clamp_min(1e-6)[:, None, None]  # (B, 1, 1)
+        return centred / radius, radius
+
+    def forward(self, points: Tensor) -> tuple[Tensor, Tensor, Tensor | None]:
         """Segment a batch of clouds.
 
         Args:
@@ -109,12 +120,15 @@ class PointNetSegmentation(nn.Module):
             log_probs: (B, N, num_classes) per-point log-softmax scores; class 1 = contact.
             feature_transform: (B, widths[0], widths[0]) the learned feature transform A, for the
                 regulariser `feature_transform_regularizer(A)`.
+            votes: (B, N, 3) each point's vote for the contact point, in the frame and units of `points`
+                (the point plus its predicted offset, scaled back from the unit sphere); None without a vote
+                head.
         """
         if points.ndim != 3 or points.shape[-1] != 3:
             raise ValueError(
                 f"PointNetSegmentation expects points of shape (B, N, 3), got {tuple(points.shape)}."
             )
-        x = self.normalize_to_unit_sphere(points)  # (B, N, 3)
+        x, radius = self._unit_sphere(points)  # (B, N, 3), (B, 1, 1)
         if self.input_tnet is not None:
             x = torch.bmm(x, self.input_tnet(x))
         local = self.local_layer(x)  # (B, N, C0)
@@ -130,8 +144,10 @@ class PointNetSegmentation(nn.Module):
         hidden = F.linear(local, first.weight[:, :local_width]) + F.linear(
             global_feature, first.weight[:, local_width:], first.bias
         )  # (B, N, head_widths[0])
-        logits = output(mlp[1:](hidden))  # (B, N, num_classes)
-        return F.log_softmax(logits, dim=-1), feature_transform
+        features = mlp[1:](hidden)  # (B, N, head_widths[-1])
+        log_probs = F.log_softmax(output(features), dim=-1)  # (B, N, num_classes)
+        votes = None if self.vote is None else points + radius * self.vote(features)
+        return log_probs, feature_transform, votes
 
 
 def feature_transform_regularizer(transform: Tensor) -> Tensor:

@@ -57,6 +57,18 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         tracking_attach_radius: Largest distance [m] between the closing gripper and p* that counts as a grasp.
         tracking_empty_width: Gripper opening [m] below which the closed gripper holds nothing (past the
             1.4 cm handle posts): p* is released, so a missed grasp does not drag p* along with the gripper.
+        contact_votes: Give the PointNet a vote head (an addition to the paper): every point also regresses the
+            offset to the labelled p*, trained on the door points within `vote_radius` of it, and p* at
+            inference is the mean of the confident points' votes instead of the points themselves. When the
+            arm hides the middle of the handle bar, the visible end still votes for the middle.
+        vote_loss_weight: Weight of the mean vote error [m] in the total loss (100: an error in cm).
+        vote_radius: Door points within this distance [m] of the labelled p* train the votes (the 12 cm bar and
+            its posts around a grasp point up to 2 cm from the bar's middle).
+        occlusion_probability: Chance per training sample that the PointNet sees its door cloud with the points
+            inside a random sphere removed (`pointcloud.occlude_spheres`), as an arm between camera and handle
+            hides them; the CVAE and its frame keep the full cloud. 0 = off (the paper).
+        occlusion_radius: (min, max) sphere radius [m], drawn uniformly.
+        occlusion_spread: Largest offset [m] of the sphere's centre from the labelled p*, per axis, drawn uniformly.
         pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed
             per-point feature, the last the global feature.
         pointnet_head_widths: PointNet segmentation-head widths before the 2-class output (Qi et al. 2017).
@@ -122,6 +134,13 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     tracking_grasp_width: float = 0.03
     tracking_attach_radius: float = 0.06
     tracking_empty_width: float = 0.005
+
+    contact_votes: bool = False
+    vote_loss_weight: float = 100.0
+    vote_radius: float = 0.12
+    occlusion_probability: float = 0.0
+    occlusion_radius: tuple[float, float] = (0.03, 0.08)
+    occlusion_spread: float = 0.06
 
     # PointNet contact segmentation.
     pointnet_widths: tuple[int, ...] = (64, 128, 512, 2048)
@@ -206,6 +225,15 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             raise ValueError(
                 "`tracking_empty_width` must be in [0, tracking_grasp_width), got "
                 f"{self.tracking_empty_width} (tracking_grasp_width {self.tracking_grasp_width})."
+            )
+        for name in ("vote_loss_weight", "vote_radius", "occlusion_spread"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"`{name}` must be >= 0, got {getattr(self, name)}.")
+        if not 0.0 <= self.occlusion_probability <= 1.0:
+            raise ValueError(f"`occlusion_probability` must be in [0, 1], got {self.occlusion_probability}.")
+        if len(self.occlusion_radius) != 2 or not 0.0 <= self.occlusion_radius[0] <= self.occlusion_radius[1]:
+            raise ValueError(
+                f"`occlusion_radius` must be (min, max) with 0 <= min <= max [m], got {self.occlusion_radius}."
             )
         if self.crop_box is not None and [len(corner) for corner in self.crop_box] != [3, 3]:
             raise ValueError(

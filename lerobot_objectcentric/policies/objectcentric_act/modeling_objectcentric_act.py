@@ -40,6 +40,7 @@ from lerobot_objectcentric.hub.model_card import ObjectCentricModelCardMixin
 from lerobot_objectcentric.hub.safety import VerifiedHubLoadMixin
 from lerobot_objectcentric.models.dp3_encoder import DP3Encoder
 from lerobot_objectcentric.models.pointnet import PointNetSegmentation, feature_transform_regularizer
+from lerobot_objectcentric.pointcloud import occlude_spheres
 from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentric_act import (
     POSE_DIM,
     ObjectCentricACTConfig,
@@ -112,7 +113,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         rotation = self.door_rotation(batch)
         normalized = normalize_cloud(points, rotation)
         if self.config.use_object_frame:
-            contact_point = self._contact_point(batch, normalized, track=True)
+            contact_point = self._contact_point(batch, normalized, rotation, track=True)
         else:
             contact_point = points.new_zeros(points.shape[0], 3)
         state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
@@ -125,7 +126,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         `contact_source="oracle"`, else from the PointNet's scores by `contact_point_mode` (algorithm 3.2,
         line 6). Chunks use the tracked p* (`contact_tracking`), which also depends on earlier steps."""
         self.eval()
-        return self._contact_point(batch, normalize_cloud(batch[OBS_POINT_CLOUD], self.door_rotation(batch)))
+        rotation = self.door_rotation(batch)
+        return self._contact_point(batch, normalize_cloud(batch[OBS_POINT_CLOUD], rotation), rotation)
 
     @property
     def tracked_contact_point(self) -> Tensor | None:
@@ -137,7 +139,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
     def contact_scores(self, batch: dict[str, Tensor]) -> Tensor:
         """Per-point contact log-probabilities (B, N) of the PointNet on the door-normalised cloud."""
         self.eval()
-        return self._contact_scores(normalize_cloud(batch[OBS_POINT_CLOUD], self.door_rotation(batch)))
+        normalized = normalize_cloud(batch[OBS_POINT_CLOUD], self.door_rotation(batch))
+        return self._infer("segmentation", normalized)[0][..., 1].float()
 
     def door_rotation(self, batch: dict[str, Tensor]) -> Tensor:
         """World-to-door rotation R (B, 3, 3) fitted on the batch's door cloud (`geometry.door_rotations`);
@@ -178,15 +181,22 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             self._bfloat16_cache = (key, weights)
         return self._bfloat16_cache[1]
 
-    def _contact_scores(self, normalized: Tensor) -> Tensor:
-        return self._infer("segmentation", normalized)[0][..., 1].float()
+    def _segment(self, points: Tensor, normalized: Tensor, rotation: Tensor) -> tuple[Tensor, Tensor]:
+        """Per-point contact log-probabilities (B, N) and the points p* is estimated from (B, N, 3), base
+        frame: the cloud itself, or with `contact_votes` each point's vote for p*."""
+        log_probs, _, votes = self._infer("segmentation", normalized)
+        if votes is None:
+            return log_probs[..., 1].float(), points
+        return log_probs[..., 1].float(), votes_to_base_frame(votes.float(), rotation, points)
 
-    def _contact_point(self, batch: dict[str, Tensor], normalized: Tensor, track: bool = False) -> Tensor:
+    def _contact_point(
+        self, batch: dict[str, Tensor], normalized: Tensor, rotation: Tensor, track: bool = False
+    ) -> Tensor:
         """p* of the batch; with `track`, the episode's tracked p* (`contact_tracking`), updated by it."""
         points = batch[OBS_POINT_CLOUD]
         if self.config.contact_source == "oracle":
             return contact_point_from_labels(points, _contact_labels(batch))
-        scores = self._contact_scores(normalized)
+        scores, points = self._segment(points, normalized, rotation)
         mode, topk = self.config.contact_point_mode, self.config.contact_topk
         if not (track and self.config.contact_tracking):
             return contact_point_from_scores(points, scores, mode, topk)
@@ -218,9 +228,12 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         labels = _contact_labels(batch)
         rotation = self.door_rotation(batch)
         normalized = normalize_cloud(points, rotation)
-        log_probs, feature_transform = self.model.segmentation(normalized)
+        labelled_point = contact_point_from_labels(points, labels)
+        seen, seen_labels = self._occlude(points, labels, labelled_point)
+        seen_normalized = normalized if seen is points else normalize_cloud(seen, rotation)
+        log_probs, feature_transform, votes = self.model.segmentation(seen_normalized)
         if self.config.use_object_frame:
-            contact_point = contact_point_from_labels(points, labels)
+            contact_point = labelled_point
         else:
             contact_point = points.new_zeros(points.shape[0], 3)
         state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
@@ -235,16 +248,20 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         reconstruction, loss_dict = self._reconstruction_loss(actions_hat, target, is_pad)
         # KL(q(z | a, o) || N(0, I)), summed over latent dimensions, averaged over the batch (as in ACT).
         kld = (-0.5 * (1 + log_sigma_x2 - mu.pow(2) - log_sigma_x2.exp())).sum(-1).mean()
-        nll = self._segmentation_nll(log_probs, labels)
+        nll = self._segmentation_nll(log_probs, seen_labels)
         regularizer = feature_transform_regularizer(feature_transform)
         segmentation = nll + self.config.feature_transform_reg_weight * regularizer
+        if votes is not None:
+            vote_error = self._vote_error(votes_to_base_frame(votes, rotation, seen), seen, labelled_point)
+            segmentation = segmentation + self.config.vote_loss_weight * vote_error
+            loss_dict["vote_error_m"] = vote_error.item()
         loss = (
             reconstruction + self.config.kl_weight * kld + self.config.segmentation_loss_weight * segmentation
         )
 
         with torch.no_grad():
-            predicted = contact_point_from_scores(points, log_probs[..., 1], "argmax", 1)
-            contact_error = (predicted - contact_point_from_labels(points, labels)).norm(dim=-1).mean()
+            predicted = contact_point_from_scores(seen, log_probs[..., 1], "argmax", 1)
+            contact_error = (predicted - labelled_point).norm(dim=-1).mean()
         loss_dict |= {
             "reconstruction_loss": reconstruction.item(),
             "kld_loss": kld.item(),
@@ -280,6 +297,24 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             "width_mse": width.item(),
         }
 
+    def _occlude(self, points: Tensor, labels: Tensor, contact_point: Tensor) -> tuple[Tensor, Tensor]:
+        """The door cloud and labels the PointNet trains on: with `occlusion_probability`, a sphere near p*
+        hidden (`occlude_spheres`)."""
+        if not self.training or self.config.occlusion_probability == 0.0:
+            return points, labels
+        batch_size = points.shape[0]
+        spread = self.config.occlusion_spread * (2 * torch.rand(batch_size, 3, device=points.device) - 1)
+        low, high = self.config.occlusion_radius
+        radii = low + (high - low) * torch.rand(batch_size, device=points.device)
+        applied = torch.rand(batch_size, device=points.device) < self.config.occlusion_probability
+        return occlude_spheres(points, labels, contact_point + spread, radii * applied)
+
+    def _vote_error(self, votes: Tensor, points: Tensor, contact_point: Tensor) -> Tensor:
+        """Mean distance [m] between p* and the votes of the points within `vote_radius` of it."""
+        near = ((points - contact_point[:, None]).norm(dim=-1) < self.config.vote_radius).to(votes.dtype)
+        error = (votes - contact_point[:, None]).norm(dim=-1)
+        return (error * near).sum() / near.sum().clamp_min(1)
+
     def _segmentation_nll(self, log_probs: Tensor, labels: Tensor) -> Tensor:
         """Class-weighted NLL of the per-point contact labels (see `contact_class_weight`)."""
         target = (labels > 0.5).long().reshape(-1)
@@ -311,6 +346,7 @@ class ObjectCentricACT(nn.Module):
             widths=tuple(config.pointnet_widths),
             head_widths=tuple(config.pointnet_head_widths),
             input_transform=config.pointnet_input_transform,
+            vote_head=config.contact_votes,
         )
         self.cloud_encoder = DP3Encoder(3, config.dp3_out_channels, tuple(config.dp3_hidden))
 
@@ -419,6 +455,12 @@ class ObjectCentricACT(nn.Module):
         mu, log_sigma_x2 = self.encode_latent(state, actions, is_pad)
         latent = mu + log_sigma_x2.div(2).exp() * torch.randn_like(mu)  # reparameterisation trick
         return self.decode(state, cloud, latent), (mu, log_sigma_x2)
+
+
+def votes_to_base_frame(votes: Tensor, rotation: Tensor, points: Tensor) -> Tensor:
+    """Votes made on `normalize_cloud(points, rotation)` back in the base frame of `points` (B, N, 3):
+    P = P' R + centroid(P), the inverse of P' = (P - centroid) R^T."""
+    return votes @ rotation + points.mean(dim=1, keepdim=True)
 
 
 def contact_point_from_labels(points: Tensor, labels: Tensor) -> Tensor:

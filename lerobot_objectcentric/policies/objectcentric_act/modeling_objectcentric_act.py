@@ -229,9 +229,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         rotation = self.door_rotation(batch)
         normalized = normalize_cloud(points, rotation)
         labelled_point = contact_point_from_labels(points, labels)
-        seen, seen_labels = self._occlude(points, labels, labelled_point)
-        seen_normalized = normalized if seen is points else normalize_cloud(seen, rotation)
-        log_probs, feature_transform, votes = self.model.segmentation(seen_normalized)
+        segmentation, segmentation_dict = self.segmentation_loss(points, labels, rotation, normalized)
         if self.config.use_object_frame:
             contact_point = labelled_point
         else:
@@ -248,27 +246,43 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         reconstruction, loss_dict = self._reconstruction_loss(actions_hat, target, is_pad)
         # KL(q(z | a, o) || N(0, I)), summed over latent dimensions, averaged over the batch (as in ACT).
         kld = (-0.5 * (1 + log_sigma_x2 - mu.pow(2) - log_sigma_x2.exp())).sum(-1).mean()
-        nll = self._segmentation_nll(log_probs, seen_labels)
-        regularizer = feature_transform_regularizer(feature_transform)
-        segmentation = nll + self.config.feature_transform_reg_weight * regularizer
-        if votes is not None:
-            vote_error = self._vote_error(votes_to_base_frame(votes, rotation, seen), seen, labelled_point)
-            segmentation = segmentation + self.config.vote_loss_weight * vote_error
-            loss_dict["vote_error_m"] = vote_error.item()
         loss = (
             reconstruction + self.config.kl_weight * kld + self.config.segmentation_loss_weight * segmentation
         )
+        loss_dict |= {"reconstruction_loss": reconstruction.item(), "kld_loss": kld.item()} | segmentation_dict
+        return loss, loss_dict
 
+    def segmentation_loss(
+        self, points: Tensor, labels: Tensor, rotation: Tensor, normalized: Tensor | None = None
+    ) -> tuple[Tensor, dict]:
+        """The PointNet's own loss (algorithm 3.1, line 11): class-weighted NLL + the feature-transform
+        regulariser, plus the vote error with `contact_votes`; on the occluded cloud with
+        `occlusion_probability` (in training mode).
+
+        Args:
+            points: (B, N, 3) door clouds, base frame [m]. labels: (B, N) contact labels.
+            rotation: (B, 3, 3) their door rotations. normalized: `normalize_cloud(points, rotation)`, if known.
+        """
+        labelled_point = contact_point_from_labels(points, labels)
+        seen, seen_labels = self._occlude(points, labels, labelled_point)
+        if seen is not points or normalized is None:
+            normalized = normalize_cloud(seen, rotation)
+        log_probs, feature_transform, votes = self.model.segmentation(normalized)
+        nll = self._segmentation_nll(log_probs, seen_labels)
+        regularizer = feature_transform_regularizer(feature_transform)
+        loss = nll + self.config.feature_transform_reg_weight * regularizer
         with torch.no_grad():
             predicted = contact_point_from_scores(seen, log_probs[..., 1], "argmax", 1)
             contact_error = (predicted - labelled_point).norm(dim=-1).mean()
-        loss_dict |= {
-            "reconstruction_loss": reconstruction.item(),
-            "kld_loss": kld.item(),
+        loss_dict = {
             "segmentation_nll": nll.item(),
             "feature_transform_reg": regularizer.item(),
             "contact_error_m": contact_error.item(),
         }
+        if votes is not None:
+            vote_error = self._vote_error(votes_to_base_frame(votes, rotation, seen), seen, labelled_point)
+            loss = loss + self.config.vote_loss_weight * vote_error
+            loss_dict["vote_error_m"] = vote_error.item()
         return loss, loss_dict
 
     def _reconstruction_loss(

@@ -42,6 +42,7 @@ from lerobot_objectcentric.models.dp3_encoder import DP3Encoder
 from lerobot_objectcentric.models.pointnet import PointNetSegmentation, feature_transform_regularizer
 from lerobot_objectcentric.pointcloud import occlude_spheres
 from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentric_act import (
+    DOOR_AXES,
     POSE_DIM,
     ObjectCentricACTConfig,
 )
@@ -183,11 +184,14 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
 
     def _segment(self, points: Tensor, normalized: Tensor, rotation: Tensor) -> tuple[Tensor, Tensor]:
         """Per-point contact log-probabilities (B, N) and the points p* is estimated from (B, N, 3), base
-        frame: the cloud itself, or with `contact_votes` each point's vote for p*."""
+        frame: the cloud itself, or with `contact_votes` each point moved to its vote along `vote_axes`."""
         log_probs, _, votes = self._infer("segmentation", normalized)
         if votes is None:
             return log_probs[..., 1].float(), points
-        return log_probs[..., 1].float(), votes_to_base_frame(votes.float(), rotation, points)
+        # The vote's offset in the door frame (rows: p_door = p R^T), kept along `vote_axes` only.
+        offset = (votes_to_base_frame(votes.float(), rotation, points) - points) @ rotation.transpose(-1, -2)
+        mask = offset.new_tensor([axis in self.config.vote_axes for axis in DOOR_AXES])
+        return log_probs[..., 1].float(), points + (offset * mask) @ rotation
 
     def _contact_point(
         self, batch: dict[str, Tensor], normalized: Tensor, rotation: Tensor, track: bool = False
@@ -249,7 +253,10 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         loss = (
             reconstruction + self.config.kl_weight * kld + self.config.segmentation_loss_weight * segmentation
         )
-        loss_dict |= {"reconstruction_loss": reconstruction.item(), "kld_loss": kld.item()} | segmentation_dict
+        loss_dict |= {
+            "reconstruction_loss": reconstruction.item(),
+            "kld_loss": kld.item(),
+        } | segmentation_dict
         return loss, loss_dict
 
     def segmentation_loss(

@@ -452,6 +452,8 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"occlusion_probability": 1.5}, "occlusion_probability"),
         ({"occlusion_radius": (0.08, 0.03)}, "occlusion_radius"),
         ({"vote_radius": -0.1}, "vote_radius"),
+        ({"vote_axes": "yy"}, "vote_axes"),
+        ({"vote_axes": "w"}, "vote_axes"),
         ({"crop_box": [[0.0, 0.0, 0.0]]}, "crop_box"),
         ({"scheduler_decay_steps": 10, "scheduler_warmup_steps": 10}, "scheduler_warmup_steps"),
     ],

@@ -12,7 +12,7 @@ POSE_DIM = 10  # [x, y, z, rot6d (6), gripper width]
 CONTACT_SOURCES = ("predicted", "oracle")
 CONTACT_POINT_MODES = ("argmax", "topk_mean")
 INFERENCE_DTYPES = ("float32", "bfloat16")
-DOOR_AXES = ("x", "y", "z")
+DOOR_AXES = "xyz"
 
 
 @PreTrainedConfig.register_subclass("objectcentric_act")
@@ -62,7 +62,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             offset to the labelled p*, trained on the door points within `vote_radius` of it, and p* at
             inference is the mean of the confident points' votes instead of the points themselves. When the
             arm hides the middle of the handle bar, the visible end still votes for the middle.
-        vote_axes: Door-frame axes ("x" out of the panel, "y" along its width, "z" up) along which p* takes
+        vote_axes: Door-frame axes, as letters ("x" out of the panel, "y" along its width, "z" up), along which p* takes
             the votes; along the others it takes the confident points themselves. The arm hides part of the bar,
             which runs along y, so only the position along y is biased in the points' mean.
         vote_loss_weight: Weight of the mean vote error [m] in the total loss (100: an error in cm).
@@ -140,7 +140,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     tracking_empty_width: float = 0.005
 
     contact_votes: bool = False
-    vote_axes: tuple[str, ...] = ("x", "y", "z")
+    vote_axes: str = "xyz"
     vote_loss_weight: float = 100.0
     vote_radius: float = 0.12
     occlusion_probability: float = 0.0
@@ -235,7 +235,9 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"`{name}` must be >= 0, got {getattr(self, name)}.")
         if not set(self.vote_axes) <= set(DOOR_AXES) or len(set(self.vote_axes)) != len(self.vote_axes):
-            raise ValueError(f"`vote_axes` must be distinct names from {DOOR_AXES}, got {self.vote_axes}.")
+            raise ValueError(
+                f"`vote_axes` must be distinct letters of {DOOR_AXES!r}, got {self.vote_axes!r}."
+            )
         if not 0.0 <= self.occlusion_probability <= 1.0:
             raise ValueError(f"`occlusion_probability` must be in [0, 1], got {self.occlusion_probability}.")
         if len(self.occlusion_radius) != 2 or not 0.0 <= self.occlusion_radius[0] <= self.occlusion_radius[1]:

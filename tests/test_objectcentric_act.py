@@ -12,7 +12,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 import lerobot_objectcentric  # noqa: F401  (registers the policy and the processor steps)
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
-from lerobot_objectcentric.geometry import door_rotations, matrix_to_rot6d, rot6d_to_matrix
+from lerobot_objectcentric.geometry import door_rotations, matrix_to_rot6d, normalize_cloud, rot6d_to_matrix
 from lerobot_objectcentric.policies.objectcentric_act import (
     ObjectCentricACTConfig,
     ObjectCentricACTPolicy,
@@ -159,6 +159,25 @@ def test_votes_train_on_occluded_clouds_and_give_the_contact_point():
         policy.forward(batch)[0].backward()
         optimizer.step()
     assert policy.forward(batch)[1]["vote_error_m"] < 0.5 * first
+
+
+def test_vote_axes_take_the_votes_only_along_those_door_axes():
+    policy, preprocessor, _ = make_policy(seed=5, contact_votes=True)
+    torch.nn.init.normal_(policy.model.segmentation.vote.weight, std=0.5)
+    batch = preprocessor(make_batch())
+    points = batch[OBS_POINT_CLOUD]
+    rotation = policy.door_rotation(batch)
+    normalized = normalize_cloud(points, rotation)
+    _, votes = policy._segment(points, normalized, rotation)
+    policy.config.vote_axes = "y"
+    _, mixed = policy._segment(points, normalized, rotation)
+
+    def door(p: torch.Tensor) -> torch.Tensor:  # door-frame coordinates
+        return p @ rotation.transpose(-1, -2)
+
+    torch.testing.assert_close(door(mixed)[..., 1], door(votes)[..., 1], atol=1e-5, rtol=0)
+    torch.testing.assert_close(door(mixed)[..., [0, 2]], door(points)[..., [0, 2]], atol=1e-5, rtol=0)
+    assert (door(votes) - door(points)).abs()[..., [0, 2]].max() > 1e-2  # the votes did move x and z
 
 
 def test_occlusion_is_training_only():

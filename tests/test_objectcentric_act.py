@@ -162,7 +162,7 @@ def test_votes_train_on_occluded_clouds_and_give_the_contact_point():
 
 
 def test_vote_axes_take_the_votes_only_along_those_door_axes():
-    policy, preprocessor, _ = make_policy(seed=5, contact_votes=True)
+    policy, preprocessor, _ = make_policy(seed=5, contact_votes=True, vote_axes="xyz")
     torch.nn.init.normal_(policy.model.segmentation.vote.weight, std=0.5)
     batch = preprocessor(make_batch())
     points = batch[OBS_POINT_CLOUD]

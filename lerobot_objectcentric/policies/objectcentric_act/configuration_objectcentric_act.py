@@ -64,7 +64,9 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             arm hides the middle of the handle bar, the visible end still votes for the middle.
         vote_axes: Door-frame axes, as letters ("x" out of the panel, "y" along its width, "z" up), along which p* takes
             the votes; along the others it takes the confident points themselves. The arm hides part of the bar,
-            which runs along y, so only the position along y is biased in the points' mean.
+            which runs along y, so only the position along y is biased in the points' mean; across the bar the
+            points on it are exact, and there the votes of a door seen from a new angle were 7 cm off ("xyz":
+            0/10 at x 0.65, y 0.3, yaw -30, where "y" and the points alone open 10/10; README).
         vote_loss_weight: Weight of the mean vote error [m] in the total loss (100: an error in cm).
         vote_radius: Door points within this distance [m] of the labelled p* train the votes (the 12 cm bar and
             its posts around a grasp point up to 2 cm from the bar's middle).
@@ -140,7 +142,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     tracking_empty_width: float = 0.005
 
     contact_votes: bool = False
-    vote_axes: str = "xyz"
+    vote_axes: str = "y"
     vote_loss_weight: float = 100.0
     vote_radius: float = 0.12
     occlusion_probability: float = 0.0

@@ -375,9 +375,11 @@ def plot(results: dict, path: Path) -> None:
             if robot == TRAIN_ROBOT
             else arm_title(robot)
         )
-        ax.set_ylim(0, 105)
+        # Room above 100 % for the legend, which otherwise hides the bars of the last group.
+        ax.set_ylim(0, 128)
+        ax.set_yticks(range(0, 101, 20))
         ax.set_ylabel("success rate [%]")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="upper center", ncol=3, frameon=False)
     m, settings = results["machine"], results["settings"]
     caption = (
         f"{settings['num_demos']} demos of variation 1, {settings['eval_episodes']} episodes per variation "

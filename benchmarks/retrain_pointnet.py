@@ -62,6 +62,7 @@ def main() -> None:
     torch.manual_seed(args.seed)
     generator = np.random.default_rng(args.seed)
     clouds, labels = load_clouds(args.dataset_root)
+    rotations = door_rotations(clouds).to(clouds.dtype)  # once per frame, not at every draw of it
     policy = ObjectCentricACTPolicy.from_pretrained(args.checkpoint)
     config = policy.config
     config.contact_votes, config.occlusion_probability = args.contact_votes, args.occlusion_probability
@@ -89,8 +90,7 @@ def main() -> None:
     progress = tqdm(range(steps), desc="PointNet")
     for _ in progress:
         index = torch.from_numpy(generator.integers(0, len(clouds), batch_size))
-        points = clouds[index]
-        loss, info = policy.segmentation_loss(points, labels[index], door_rotations(points).to(points.dtype))
+        loss, info = policy.segmentation_loss(clouds[index], labels[index], rotations[index])
         optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(parameters, train_config["optimizer"]["grad_clip_norm"])

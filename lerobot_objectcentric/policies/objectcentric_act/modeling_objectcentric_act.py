@@ -188,8 +188,9 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         log_probs, _, votes = self._infer("segmentation", normalized)
         if votes is None:
             return log_probs[..., 1].float(), points
-        # The vote's offset in the door frame (rows: p_door = p R^T), kept along `vote_axes` only.
-        offset = (votes_to_base_frame(votes.float(), rotation, points) - points) @ rotation.transpose(-1, -2)
+        # Votes and points share the normalised (door-aligned) frame, so their difference is the offset along
+        # the door axes; kept along `vote_axes` only, then rotated back to the base frame (p = p' R).
+        offset = votes.float() - normalized
         mask = offset.new_tensor([axis in self.config.vote_axes for axis in DOOR_AXES])
         return log_probs[..., 1].float(), points + (offset * mask) @ rotation
 
@@ -232,10 +233,9 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         labels = _contact_labels(batch)
         rotation = self.door_rotation(batch)
         normalized = normalize_cloud(points, rotation)
-        labelled_point = contact_point_from_labels(points, labels)
         segmentation, segmentation_dict = self.segmentation_loss(points, labels, rotation, normalized)
         if self.config.use_object_frame:
-            contact_point = labelled_point
+            contact_point = contact_point_from_labels(points, labels)
         else:
             contact_point = points.new_zeros(points.shape[0], 3)
         state = pose_to_contact_frame(batch[OBS_STATE], rotation, contact_point)
@@ -287,7 +287,9 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             "contact_error_m": contact_error.item(),
         }
         if votes is not None:
-            vote_error = self._vote_error(votes_to_base_frame(votes, rotation, seen), seen, labelled_point)
+            # p* in the frame of the votes: normalize_cloud's P' = (P - centroid) R^T.
+            target = (labelled_point - seen.mean(dim=1)).unsqueeze(1) @ rotation.transpose(-1, -2)
+            vote_error = self._vote_error(votes, normalized, target.squeeze(1))
             loss = loss + self.config.vote_loss_weight * vote_error
             loss_dict["vote_error_m"] = vote_error.item()
         return loss, loss_dict
@@ -331,7 +333,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         return occlude_spheres(points, labels, contact_point + spread, radii * applied)
 
     def _vote_error(self, votes: Tensor, points: Tensor, contact_point: Tensor) -> Tensor:
-        """Mean distance [m] between p* and the votes of the points within `vote_radius` of it."""
+        """Mean distance [m] between p* and the votes of the points within `vote_radius` of it (any one frame:
+        distances do not depend on it)."""
         near = ((points - contact_point[:, None]).norm(dim=-1) < self.config.vote_radius).to(votes.dtype)
         error = (votes - contact_point[:, None]).norm(dim=-1)
         return (error * near).sum() / near.sum().clamp_min(1)
@@ -476,12 +479,6 @@ class ObjectCentricACT(nn.Module):
         mu, log_sigma_x2 = self.encode_latent(state, actions, is_pad)
         latent = mu + log_sigma_x2.div(2).exp() * torch.randn_like(mu)  # reparameterisation trick
         return self.decode(state, cloud, latent), (mu, log_sigma_x2)
-
-
-def votes_to_base_frame(votes: Tensor, rotation: Tensor, points: Tensor) -> Tensor:
-    """Votes made on `normalize_cloud(points, rotation)` back in the base frame of `points` (B, N, 3):
-    P = P' R + centroid(P), the inverse of P' = (P - centroid) R^T."""
-    return votes @ rotation + points.mean(dim=1, keepdim=True)
 
 
 def contact_point_from_labels(points: Tensor, labels: Tensor) -> Tensor:

@@ -1,12 +1,13 @@
 """Retrain only the PointNet of a trained `objectcentric_act` checkpoint, keeping its CVAE.
 
 The PointNet learns from its own loss only (no CVAE gradient reaches it, algorithm 3.1), so a new PointNet
-with other segmentation options (here the vote head and the occlusion augmentation) can be measured on the very
-CVAE that a benchmark evaluated, without the training-to-training variance of a full retraining. The optimiser,
+with other segmentation options (the vote head and the occlusion augmentation: the defaults; the paper's
+PointNet with `--no-contact_votes --occlusion_probability=0`) can be measured on the very CVAE that a
+benchmark evaluated, without the training-to-training variance of a full retraining. The optimiser,
 learning-rate schedule, batch size, steps and gradient clipping follow the checkpoint's own training config.
 
     python benchmarks/retrain_pointnet.py --checkpoint=<.../pretrained_model> --dataset_root=<dataset> \
-        --output_dir=<new pretrained_model> --contact_votes --occlusion_probability=0.5 --seed=0
+        --output_dir=<new pretrained_model> --seed=0
 
 The output is a complete checkpoint (config, weights, processors) for `lerobot-eval --policy.path=...`.
 """
@@ -26,7 +27,7 @@ import lerobot_objectcentric  # noqa: F401  (registers the policy)
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
 from lerobot_objectcentric.geometry import door_rotations
 from lerobot_objectcentric.models.pointnet import PointNetSegmentation
-from lerobot_objectcentric.policies.objectcentric_act import ObjectCentricACTPolicy
+from lerobot_objectcentric.policies.objectcentric_act import ObjectCentricACTConfig, ObjectCentricACTPolicy
 
 
 def load_clouds(root: Path) -> tuple[torch.Tensor, torch.Tensor]:
@@ -51,8 +52,11 @@ def main() -> None:
     parser.add_argument("--checkpoint", type=Path, required=True, help="a pretrained_model folder")
     parser.add_argument("--dataset_root", type=Path, required=True)
     parser.add_argument("--output_dir", type=Path, required=True)
-    parser.add_argument("--contact_votes", action="store_true")
-    parser.add_argument("--occlusion_probability", type=float, default=0.0)
+    defaults = ObjectCentricACTConfig()
+    parser.add_argument(
+        "--contact_votes", action=argparse.BooleanOptionalAction, default=defaults.contact_votes
+    )
+    parser.add_argument("--occlusion_probability", type=float, default=defaults.occlusion_probability)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--steps", type=int, default=None, help="default: the checkpoint's training steps")
     args = parser.parse_args()

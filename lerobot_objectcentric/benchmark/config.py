@@ -117,7 +117,12 @@ METHODS = {
             "objectcentric_act_base_frame",
             "Ours, base frame (ablation)",
             "objectcentric_act",
-            train_args=("--policy.use_object_frame=false",),
+            # Without the frame p* is unused, so its PointNet keeps the paper's (no votes, no occlusion).
+            train_args=(
+                "--policy.use_object_frame=false",
+                "--policy.contact_votes=false",
+                "--policy.occlusion_probability=0",
+            ),
         ),
         Method(
             "objectcentric_act_oracle_contact",

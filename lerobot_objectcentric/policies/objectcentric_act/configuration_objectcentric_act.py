@@ -61,7 +61,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         contact_votes: Give the PointNet a vote head (an addition to the paper): every point also regresses the
             offset to the labelled p*, trained on the door points within `vote_radius` of it, and p* at
             inference is the mean of the confident points' votes instead of the points themselves. When the
-            arm hides the middle of the handle bar, the visible end still votes for the middle.
+            arm hides the middle of the handle bar, the visible end still votes for the middle. False = the
+            paper's PointNet.
         vote_axes: Door-frame axes, as letters ("x" out of the panel, "y" along its width, "z" up), along which p* takes
             the votes; along the others it takes the confident points themselves. The arm hides part of the bar,
             which runs along y, so only the position along y is biased in the points' mean; across the bar the
@@ -72,7 +73,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             its posts around a grasp point up to 2 cm from the bar's middle).
         occlusion_probability: Chance per training sample that the PointNet sees its door cloud with the points
             inside a random sphere removed (`pointcloud.occlude_spheres`), as an arm between camera and handle
-            hides them; the CVAE and its frame keep the full cloud. 0 = off (the paper).
+            hides them; the CVAE and its frame keep the full cloud. 0 = off (the paper); 0.5 took the camera
+            turned 30 deg over the arm from 75-80% to 100% with `contact_votes` (README).
         occlusion_radius: (min, max) sphere radius [m], drawn uniformly.
         occlusion_spread: Largest offset [m] of the sphere's centre from the labelled p*, per axis, drawn uniformly.
         pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed
@@ -141,11 +143,11 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     tracking_attach_radius: float = 0.06
     tracking_empty_width: float = 0.005
 
-    contact_votes: bool = False
+    contact_votes: bool = True
     vote_axes: str = "y"
     vote_loss_weight: float = 100.0
     vote_radius: float = 0.12
-    occlusion_probability: float = 0.0
+    occlusion_probability: float = 0.5
     occlusion_radius: tuple[float, float] = (0.03, 0.08)
     occlusion_spread: float = 0.06
 

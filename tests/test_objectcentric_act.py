@@ -161,6 +161,21 @@ def test_votes_train_on_occluded_clouds_and_give_the_contact_point():
     assert policy.forward(batch)[1]["vote_error_m"] < 0.5 * first
 
 
+@pytest.mark.parametrize("overrides", [{}, {"contact_votes": False, "contact_point_mode": "argmax"}])
+def test_logged_contact_error_is_that_of_the_inference_rule(overrides):
+    """`contact_error_m` (training log, validation curves) measures the p* that inference uses: votes along
+    `vote_axes`, `contact_point_mode`; not a rule of its own."""
+    policy, preprocessor, _ = make_policy(seed=5, **overrides)
+    if policy.model.segmentation.vote is not None:
+        torch.nn.init.normal_(policy.model.segmentation.vote.weight, std=0.5)  # votes far from the points
+    batch = preprocessor(make_batch())
+    policy.eval()
+    logged = policy.forward(batch)[1]["contact_error_m"]
+    labelled = contact_point_from_labels(batch[OBS_POINT_CLOUD], batch[OBS_CONTACT_LABEL])
+    expected = (policy.predict_contact_point(batch) - labelled).norm(dim=-1).mean().item()
+    assert logged == pytest.approx(expected, abs=1e-6)
+
+
 def test_vote_axes_take_the_votes_only_along_those_door_axes():
     policy, preprocessor, _ = make_policy(seed=5, contact_votes=True, vote_axes="xyz")
     torch.nn.init.normal_(policy.model.segmentation.vote.weight, std=0.5)

@@ -186,13 +186,19 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         """Per-point contact log-probabilities (B, N) and the points p* is estimated from (B, N, 3), base
         frame: the cloud itself, or with `contact_votes` each point moved to its vote along `vote_axes`."""
         log_probs, _, votes = self._infer("segmentation", normalized)
+        return log_probs[..., 1].float(), self._voted_points(points, normalized, votes, rotation)
+
+    def _voted_points(
+        self, points: Tensor, normalized: Tensor, votes: Tensor | None, rotation: Tensor
+    ) -> Tensor:
+        """`points` (base frame) moved to their votes along `vote_axes`; `points` itself without votes."""
         if votes is None:
-            return log_probs[..., 1].float(), points
+            return points
         # Votes and points share the normalised (door-aligned) frame, so their difference is the offset along
         # the door axes; kept along `vote_axes` only, then rotated back to the base frame (p = p' R).
         offset = votes.float() - normalized
         mask = offset.new_tensor([axis in self.config.vote_axes for axis in DOOR_AXES])
-        return log_probs[..., 1].float(), points + (offset * mask) @ rotation
+        return points + (offset * mask) @ rotation
 
     def _contact_point(
         self, batch: dict[str, Tensor], normalized: Tensor, rotation: Tensor, track: bool = False
@@ -278,8 +284,13 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         nll = self._segmentation_nll(log_probs, seen_labels)
         regularizer = feature_transform_regularizer(feature_transform)
         loss = nll + self.config.feature_transform_reg_weight * regularizer
-        with torch.no_grad():
-            predicted = contact_point_from_scores(seen, log_probs[..., 1], "argmax", 1)
+        with torch.no_grad():  # p* by the inference rule on this observation alone (no tracking)
+            predicted = contact_point_from_scores(
+                self._voted_points(seen, normalized, votes, rotation),
+                log_probs[..., 1],
+                self.config.contact_point_mode,
+                self.config.contact_topk,
+            )
             contact_error = (predicted - labelled_point).norm(dim=-1).mean()
         loss_dict = {
             "segmentation_nll": nll.item(),

@@ -1,6 +1,7 @@
 """Unit tests of the `objectcentric_act` policy on synthetic doors (no simulator): shapes, gradients, masks,
 the chunk queue and its frames, equivariance, the base-frame ablation, save/load, validation errors."""
 
+import json
 import math
 
 import pytest
@@ -409,6 +410,24 @@ def test_save_and_load_round_trip_gives_identical_outputs(tmp_path):
     obs = observation(door_scene(torch.Generator().manual_seed(5), 0.1, torch.tensor([0.6, 0.1, 0.5])))
     expected = postprocessor(policy.predict_action_chunk(preprocessor(dict(obs))))
     torch.testing.assert_close(loaded_post(loaded.predict_action_chunk(loaded_pre(dict(obs)))), expected)
+
+
+def test_checkpoint_saved_before_the_vote_head_loads_as_trained(tmp_path):
+    """A config.json without `contact_votes` (saved before it existed) gets the new default, True; its weights
+    have no vote head, so it loads with the paper's PointNet, not a randomly initialised vote head."""
+    policy, _, _ = make_policy(contact_votes=False)
+    policy.save_pretrained(tmp_path)
+    config = json.loads((tmp_path / "config.json").read_text())
+    del config["contact_votes"]
+    (tmp_path / "config.json").write_text(json.dumps(config))
+
+    loaded = ObjectCentricACTPolicy.from_pretrained(tmp_path)
+    assert not loaded.config.contact_votes and loaded.model.segmentation.vote is None
+    batch = make_objectcentric_act_pre_post_processors(policy.config)[0](make_batch())
+    torch.testing.assert_close(loaded.predict_contact_point(batch), policy.predict_contact_point(batch))
+    with_votes, _, _ = make_policy()
+    with_votes.save_pretrained(tmp_path / "votes")
+    assert ObjectCentricACTPolicy.from_pretrained(tmp_path / "votes").model.segmentation.vote is not None
 
 
 def test_contact_points_from_labels_and_scores():

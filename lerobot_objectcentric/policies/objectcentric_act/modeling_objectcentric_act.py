@@ -11,6 +11,7 @@ and only the policy knows which queued action came from which chunk (the door tu
 current frame would be the wrong one for older actions).
 """
 
+import logging
 from collections import deque
 from itertools import chain
 from typing import Any
@@ -25,6 +26,7 @@ from lerobot.policies.act.modeling_act import (
 )
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
+from safetensors import safe_open
 from torch import Tensor, nn
 from torch.func import functional_call
 
@@ -48,6 +50,7 @@ from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentri
 )
 
 SEGMENTATION_PREFIX = "model.segmentation."
+VOTE_WEIGHT = f"{SEGMENTATION_PREFIX}vote.weight"
 
 
 class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, PreTrainedPolicy):
@@ -71,6 +74,23 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         if config.temporal_ensemble_coeff is not None:
             self.temporal_ensembler = ACTTemporalEnsembler(config.temporal_ensemble_coeff, config.chunk_size)
         self.reset()
+
+    @classmethod
+    def _load_as_safetensor(
+        cls, model: "ObjectCentricACTPolicy", model_file: str, map_location: str, strict: bool
+    ):
+        """Load the weights; a checkpoint saved before the vote head existed (no `contact_votes` in its
+        config, so the new default, True, applies) has no vote weights and loads as what it was trained as,
+        the paper's PointNet, instead of with a randomly initialised vote head."""
+        with safe_open(model_file, framework="pt") as weights:
+            has_votes = VOTE_WEIGHT in set(weights.keys())  # safe_open has no `in`
+        if model.config.contact_votes and not has_votes:
+            logging.info(
+                "The checkpoint has no PointNet vote head (saved before it existed): contact_votes=False."
+            )
+            model.config.contact_votes = False
+            model.model.segmentation.vote = None
+        return super()._load_as_safetensor(model, model_file, map_location, strict)
 
     def get_optim_params(self) -> list[dict]:
         """Two parameter groups: the PointNet at its own learning rate (it has its own loss), the rest."""

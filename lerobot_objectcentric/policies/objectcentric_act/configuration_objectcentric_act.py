@@ -73,8 +73,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             its posts around a grasp point up to 2 cm from the bar's middle).
         occlusion_probability: Chance per training sample that the PointNet sees its door cloud with the points
             inside a random sphere removed (`pointcloud.occlude_spheres`), as an arm between camera and handle
-            hides them; the CVAE and its frame keep the full cloud. 0 = off (the paper); 0.5 took the camera
-            turned 30 deg over the arm from 75-80% to 100% with `contact_votes` (README).
+            hides them; the CVAE and its frame keep the full cloud. 0 = off (the paper); 0.5 with `contact_votes`
+            took the camera turned 30 deg over the arm from 75-80% to 85-100% over four seeds (README).
         occlusion_radius: (min, max) sphere radius [m], drawn uniformly.
         occlusion_spread: Largest offset [m] of the sphere's centre from the labelled p*, per axis, drawn uniformly.
         pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed

@@ -52,7 +52,7 @@ def main() -> None:
     parser.add_argument("--checkpoint", type=Path, required=True, help="a pretrained_model folder")
     parser.add_argument("--dataset_root", type=Path, required=True)
     parser.add_argument("--output_dir", type=Path, required=True)
-    defaults = ObjectCentricACTConfig()
+    defaults = ObjectCentricACTConfig  # the dataclass's field defaults
     parser.add_argument(
         "--contact_votes", action=argparse.BooleanOptionalAction, default=defaults.contact_votes
     )

@@ -325,8 +325,8 @@ def test_bfloat16_inference_is_close_to_float32_and_follows_weight_updates():
 
 @pytest.mark.parametrize(
     "overrides",
-    [{}, {"contact_point_mode": "topk_mean"}, {"contact_source": "oracle"}, {"contact_votes": False}],
-    ids=["votes", "votes_topk_mean", "oracle", "paper_pointnet"],
+    [{}, {"contact_point_mode": "argmax"}, {"contact_source": "oracle"}, {"contact_votes": False}],
+    ids=["votes_topk_mean", "votes_argmax", "oracle", "paper_pointnet"],
 )
 def test_predicted_chunk_moves_with_the_scene(overrides):
     """Equivariance (random weights): a rigid motion of the scene about the vertical moves the base-frame chunk

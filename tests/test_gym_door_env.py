@@ -351,6 +351,38 @@ def test_door_cloud_lies_on_the_door_and_scene_cloud_has_no_floor(full_env):
     assert obs["scene_point_cloud"][:, 2].min() >= sensing.SCENE_BOX_LOW[2]
 
 
+def test_clouds_without_the_depth_image_are_those_of_the_full_observation():
+    """`obs_type="clouds"` renders its pass without the floor (only the depth image shows it)."""
+    clouds, full = (DoorEnv(variation=4, obs_type=t, **SMALL) for t in ("clouds", "full"))
+    for env in (clouds, full):
+        obs, _ = env.reset(seed=3)
+    target = hold(obs) + np.array([0.04, -0.03, -0.06, 0, 0, 0, 0, 0, 0, -0.02], dtype=np.float32)
+    for _ in range(3):
+        a, b = clouds.step(target)[0], full.step(target)[0]
+        for key in ("point_cloud", "scene_point_cloud"):
+            np.testing.assert_array_equal(a[key], b[key])
+    # The floor is in the depth image, and the clouds' pass leaves it out.
+    floor = full.model.geom("floor").id
+    assert (full._get_renderer().depth_and_geoms(full.data, 64, 64)[1] == floor).any()
+    assert not (clouds._get_renderer().depth_and_geoms(clouds.data, 64, 64, floor=False)[1] == floor).any()
+    clouds.close()
+    full.close()
+
+
+def test_masked_deprojection_keeps_the_masked_pixels_in_order():
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.3, 2.0, size=(6, 8))
+    mask = rng.random((6, 8)) < 0.4
+    rotation = Rotation.from_euler("xyz", [0.3, -0.2, 1.0]).as_matrix()
+    position = np.array([1.0, -0.5, 0.8])
+    everything = sensing.depth_to_points(depth, 45.0, position, rotation)
+    assert everything.shape == (48, 3)
+    np.testing.assert_allclose(
+        sensing.depth_to_points(depth, 45.0, position, rotation, mask=mask), everything[mask.ravel()], atol=1e-12
+    )
+    assert sensing.depth_to_points(depth, 45.0, position, rotation, mask=np.zeros_like(mask)).shape == (0, 3)
+
+
 def test_depth_encoding():
     encoded = sensing.encode_depth(np.array([[0.0, 1.0], [2.0, 5.0]]))
     assert encoded.shape == (2, 2, 3) and encoded.dtype == np.uint8

@@ -31,7 +31,8 @@ PANEL_HALF_THICKNESS = 0.01  # [m] as in door.xml
 # Camera
 CAMERA = "front"
 # Geom groups the renders draw (Menagerie's convention for the arms: 2 visual, 3 collision).
-SCENE_GEOM_GROUP = 0  # floor, door frame, door
+SCENE_GEOM_GROUP = 0  # door frame, door
+FLOOR_GEOM_GROUP = 1  # the floor, apart so that the clouds-only pass can leave it out (`rendering`)
 VISUAL_GEOM_GROUP = 2  # the colour pass
 SENSING_GEOM_GROUP = 3  # the depth + segmentation pass: collision geoms (or their stand-ins, `mesh_lod`)
 HIDDEN_GEOM_GROUP = 5  # drawn by no pass

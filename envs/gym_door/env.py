@@ -289,16 +289,19 @@ class DoorEnv(gym.Env):
 
     def _sense(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Render depth + segmentation; return the depth [m] and the door and scene clouds (float32)."""
-        depth, geom_ids = self._get_renderer().depth_and_geoms(self.data, *self.cloud_size)
+        # Only the full observation's depth image shows the floor; the clouds crop it away.
+        renderer = self._get_renderer()
+        depth, geom_ids = renderer.depth_and_geoms(self.data, *self.cloud_size, floor=self.obs_type == "full")
+        drawn = geom_ids >= 0
         points = sensing.depth_to_points(
             depth,
             self.model.cam_fovy[self._camera_id],
             self.data.cam_xpos[self._camera_id],
             self.data.cam_xmat[self._camera_id].reshape(3, 3),
+            mask=drawn,
         )
-        geom_ids = geom_ids.ravel()
-        door = np.isin(geom_ids, self._door_geoms)
-        seen = (geom_ids >= 0) & sensing.in_box(points, sensing.SCENE_BOX_LOW, sensing.SCENE_BOX_HIGH)
+        door = np.isin(geom_ids[drawn], self._door_geoms)
+        seen = sensing.in_box(points, sensing.SCENE_BOX_LOW, sensing.SCENE_BOX_HIGH)
         cloud = sensing.farthest_point_sample(points[door], self.num_points, self.np_random)
         scene_cloud = sensing.farthest_point_sample(points[seen], self.scene_num_points, self.np_random)
         return depth, cloud, scene_cloud

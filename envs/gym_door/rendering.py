@@ -3,7 +3,10 @@
 `mujoco.Renderer` renders depth and segmentation in two passes; both come out of one segmentation pass
 (the colour buffer holds geom ids, the depth buffer the depth), which halves the cost of the point
 clouds on a CPU (llvmpipe). The sensing pass draws only the collision geoms (group 3 for the robot, with
-decimated stand-ins for its dense meshes, see `mesh_lod`; group 0 for the door, frame and floor).
+decimated stand-ins for its dense meshes, see `mesh_lod`; group 0 for the door and frame, group 1 for the
+floor). The floor is a fifth of that pass's cost and only the depth image shows it: every camera is above it
+(`variations.CAMERA_XYZ_RANGE`) and the clouds crop it away (`sensing.SCENE_BOX_LOW`), so a pass made only for
+the clouds leaves it out and gives the same clouds.
 """
 
 import atexit
@@ -14,8 +17,9 @@ import numpy as np
 
 from gym_door import constants as c
 
-RGB_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.VISUAL_GEOM_GROUP)
-SENSING_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.SENSING_GEOM_GROUP)
+RGB_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.FLOOR_GEOM_GROUP, c.VISUAL_GEOM_GROUP)
+SENSING_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.FLOOR_GEOM_GROUP, c.SENSING_GEOM_GROUP)
+CLOUD_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.SENSING_GEOM_GROUP)
 
 
 def _option(groups: tuple[int, ...]) -> mujoco.MjvOption:
@@ -41,6 +45,7 @@ class CameraRenderer:
         self._camera.fixedcamid = model.camera(camera).id
         self._rgb_option = _option(RGB_GEOM_GROUPS)
         self._sensing_option = _option(SENSING_GEOM_GROUPS)
+        self._cloud_option = _option(CLOUD_GEOM_GROUPS)
         # Free the context before MuJoCo's own exit hook terminates the EGL display (registered when the
         # first context was made, so this later hook runs first); otherwise garbage collection at exit
         # prints EGL errors. A weak reference keeps the hook from holding the renderer alive.
@@ -57,14 +62,19 @@ class CameraRenderer:
         mujoco.mjr_readPixels(out, None, rect, self._context)
         return np.flipud(out).copy()
 
-    def depth_and_geoms(self, data: mujoco.MjData, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    def depth_and_geoms(
+        self, data: mujoco.MjData, height: int, width: int, floor: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Metric depth along the optical axis and the geom id seen at each pixel.
+
+        Args:
+            floor: Draw the floor. Without it, its pixels are background, which the clouds do not see.
 
         Returns:
             depth: float32 (height, width) [m] (the far plane where nothing is drawn).
             geom_ids: int32 (height, width), -1 for the background.
         """
-        self._update(data, self._sensing_option)
+        self._update(data, self._sensing_option if floor else self._cloud_option)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
         rect = mujoco.MjrRect(0, 0, width, height)

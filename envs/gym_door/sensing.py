@@ -14,7 +14,11 @@ SCENE_BOX_HIGH = np.array([1.4, 1.0, 1.4])
 
 
 def depth_to_points(
-    depth: np.ndarray, fovy_deg: float, cam_pos: np.ndarray, cam_mat: np.ndarray
+    depth: np.ndarray,
+    fovy_deg: float,
+    cam_pos: np.ndarray,
+    cam_mat: np.ndarray,
+    mask: np.ndarray | None = None,
 ) -> np.ndarray:
     """Deproject a pinhole depth image to points in the base (world) frame.
 
@@ -23,17 +27,20 @@ def depth_to_points(
         fovy_deg: vertical field of view [deg]; pixels are square (MuJoCo's fixed cameras).
         cam_pos: (3,) camera position; cam_mat: (3, 3) camera-to-world rotation (MuJoCo: looks along -Z,
             +Y up in the image).
+        mask: optional (H, W) bool: deproject only these pixels (the env's clouds need the third of the
+            image where something is drawn).
 
     Returns:
-        (H * W, 3) float64 points in row-major pixel order.
+        (H * W, 3) float64 points in row-major pixel order; with a mask, those of the masked pixels,
+        (mask.sum(), 3), in the same order.
     """
     height, width = depth.shape
     focal = 0.5 * height / np.tan(np.deg2rad(fovy_deg) / 2)
-    u = np.arange(width) + 0.5 - width / 2
-    v = np.arange(height) + 0.5 - height / 2
-    uu, vv = np.meshgrid(u, v)
-    z = depth.astype(np.float64)
-    points_cam = np.stack([uu * z / focal, -vv * z / focal, -z], axis=-1).reshape(-1, 3)
+    rows, cols = np.indices(depth.shape).reshape(2, -1) if mask is None else np.nonzero(mask)
+    u = cols + 0.5 - width / 2
+    v = rows + 0.5 - height / 2
+    z = depth[rows, cols].astype(np.float64)
+    points_cam = np.stack([u * z / focal, -v * z / focal, -z], axis=-1)
     return points_cam @ np.asarray(cam_mat).T + np.asarray(cam_pos)
 
 

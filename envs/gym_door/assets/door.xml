@@ -30,7 +30,7 @@
 
   <worldbody>
     <light name="sun" pos="0.5 0 3" dir="0 0 -1" directional="true" diffuse="0.6 0.6 0.6" castshadow="false"/>
-    <geom name="floor" type="plane" size="3 3 0.05" material="floor"/>
+    <geom name="floor" type="plane" size="3 3 0.05" material="floor" group="1"/>
     <!-- Pose set by gym_door.scene from `camera_xyz` / `camera_lookat`. -->
     <camera name="front" pos="0 0 1" fovy="60"/>
 

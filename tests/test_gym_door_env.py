@@ -378,7 +378,9 @@ def test_masked_deprojection_keeps_the_masked_pixels_in_order():
     everything = sensing.depth_to_points(depth, 45.0, position, rotation)
     assert everything.shape == (48, 3)
     np.testing.assert_allclose(
-        sensing.depth_to_points(depth, 45.0, position, rotation, mask=mask), everything[mask.ravel()], atol=1e-12
+        sensing.depth_to_points(depth, 45.0, position, rotation, mask=mask),
+        everything[mask.ravel()],
+        atol=1e-12,
     )
     assert sensing.depth_to_points(depth, 45.0, position, rotation, mask=np.zeros_like(mask)).shape == (0, 3)
 

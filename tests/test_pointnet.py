@@ -3,12 +3,7 @@
 import pytest
 import torch
 
-from lerobot_objectcentric.models.pointnet import (
-    PointNetSegmentation,
-    _shared_mlp,
-    feature_transform_regularizer,
-    max_pool_relu_mlp,
-)
+from lerobot_objectcentric.models.pointnet import PointNetSegmentation, feature_transform_regularizer
 
 SMALL = {"widths": (16, 32, 64, 128), "head_widths": (64, 32, 16)}
 
@@ -105,23 +100,6 @@ def test_head_computes_the_global_term_once_as_the_concatenated_head_would():
     per_point = torch.cat([local, global_feature.expand(-1, points.shape[1], -1)], dim=-1)
     expected = torch.log_softmax(net.head(per_point), dim=-1)
     torch.testing.assert_close(net(points)[0], expected, atol=1e-5, rtol=0)
-
-
-def test_relu_after_the_max_pool_gives_the_same_values_and_gradients():
-    torch.manual_seed(0)
-    mlp = _shared_mlp((3, 16, 32))
-    x = torch.randn(4, 50, 3, requires_grad=True)
-    pooled = max_pool_relu_mlp(mlp, x)
-    expected = torch.amax(mlp(x), dim=1)
-    assert pooled.shape == (4, 32)
-    assert torch.equal(pooled, expected)
-    assert (expected == 0).any() and (expected > 0).any()  # both sides of the ReLU are exercised
-    assert max_pool_relu_mlp(mlp, x, keepdim=True).shape == (4, 1, 32)
-    (grad,) = torch.autograd.grad(pooled.sum(), x)
-    (expected_grad,) = torch.autograd.grad(expected.sum(), x)
-    torch.testing.assert_close(grad, expected_grad)
-    with pytest.raises(TypeError, match=r"nn\.ReLU"):
-        max_pool_relu_mlp(mlp[:-1], x)
 
 
 def test_votes_move_and_scale_with_the_cloud():

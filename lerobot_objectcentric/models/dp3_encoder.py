@@ -3,9 +3,8 @@
 head giving a compact (64-D by default) scene feature.
 """
 
+import torch
 from torch import Tensor, nn
-
-from lerobot_objectcentric.models.pointnet import max_pool_relu_mlp
 
 
 class DP3Encoder(nn.Module):
@@ -53,5 +52,6 @@ class DP3Encoder(nn.Module):
             raise ValueError(
                 f"DP3Encoder expects points of shape (B, N, {self.in_channels}), got {tuple(points.shape)}."
             )
-        pooled = max_pool_relu_mlp(self.point_mlp, points)  # (B, hidden[-1])
+        per_point = self.point_mlp(points)  # (B, N, hidden[-1])
+        pooled = torch.amax(per_point, dim=1)  # (B, hidden[-1])
         return self.projection(pooled)

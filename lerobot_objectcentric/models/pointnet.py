@@ -31,23 +31,6 @@ def _shared_mlp(widths: tuple[int, ...]) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-def max_pool_relu_mlp(mlp: nn.Sequential, x: Tensor, keepdim: bool = False) -> Tensor:
-    """`amax(mlp(x), dim=1)` for a per-point MLP ending in ReLU, with that ReLU applied after the max-pool.
-
-    ReLU is monotone, so max_i relu(y_i) = relu(max_i y_i) exactly, and the gradients agree (both reach only the
-    arg-max). Applied to the pooled (B, C) features instead of the (B, N, C) ones, it skips a pass over the
-    network's largest tensor: 4-5 of the 54 ms of a paper-size chunk on one CPU thread.
-
-    Args:
-        mlp: Per-point layers whose last module is `nn.ReLU`.
-        x: (B, N, C_in) per-point features.
-        keepdim: Keep the pooled point dimension: (B, 1, C) instead of (B, C).
-    """
-    if not isinstance(mlp[-1], nn.ReLU):
-        raise TypeError(f"max_pool_relu_mlp needs an MLP ending in nn.ReLU, got {type(mlp[-1]).__name__}.")
-    return F.relu(torch.amax(mlp[:-1](x), dim=1, keepdim=keepdim))
-
-
 class PointNetTNet(nn.Module):
     """Predicts a (k, k) transform of per-point features ("T-Net"), initialised at the identity.
 
@@ -69,7 +52,7 @@ class PointNetTNet(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         """Args: x: (B, N, k) per-point features. Returns: (B, k, k) transforms."""
-        pooled = max_pool_relu_mlp(self.point_layers, x)  # (B, C)
+        pooled = torch.amax(self.point_layers(x), dim=1)  # (B, C)
         delta = self.output(self.fc_layers(pooled)).view(-1, self.k, self.k)
         return delta + torch.eye(self.k, device=x.device, dtype=x.dtype)
 
@@ -151,7 +134,7 @@ class PointNetSegmentation(nn.Module):
         local = self.local_layer(x)  # (B, N, C0)
         feature_transform = self.feature_tnet(local)  # (B, C0, C0)
         local = torch.bmm(local, feature_transform)
-        global_feature = max_pool_relu_mlp(self.global_layers, local, keepdim=True)  # (B, 1, C_last)
+        global_feature = torch.amax(self.global_layers(local), dim=1, keepdim=True)  # (B, 1, C_last)
         # The head's first layer on [local, global] is W_local local + W_global global + b: the global term is
         # the same for every point, so it is computed once per cloud instead of on N concatenated copies
         # (with the paper's widths that was 40% of the network's multiply-adds).

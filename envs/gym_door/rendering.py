@@ -4,9 +4,9 @@
 (the colour buffer holds geom ids, the depth buffer the depth), which halves the cost of the point
 clouds on a CPU (llvmpipe). The sensing pass draws only the collision geoms (group 3 for the robot, with
 decimated stand-ins for its dense meshes, see `mesh_lod`; group 0 for the door and frame, group 1 for the
-floor). The floor is a fifth of that pass's cost and only the depth image shows it: every camera is above it
-(`variations.CAMERA_XYZ_RANGE`) and the clouds crop it away (`sensing.SCENE_BOX_LOW`), so a pass made only for
-the clouds leaves it out and gives the same clouds.
+floor). The floor costs 0.2-1 ms of that pass's 2-3 ms here, and only the depth image shows it: every
+camera is above it (`variations.CAMERA_XYZ_RANGE`) and the clouds crop it away (`sensing.SCENE_BOX_LOW`),
+so a pass made only for the clouds leaves it out and gives the same clouds.
 """
 
 import atexit

@@ -11,6 +11,7 @@ import multiprocessing as mp
 import signal
 from collections import deque
 from collections.abc import Iterator
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,6 +52,10 @@ class DoorRecordConfig(DoorSceneConfig):
         push_to_hub: Push the dataset (with its version tag) when recording finishes.
         private: Create the Hub repo as private.
         use_videos: Store the camera streams as MP4 videos (else PNG images).
+        streaming_encoding: Encode the videos while an episode's frames are added (LeRobot's streaming
+            encoder) rather than writing every frame as a PNG and encoding them all when the episode is
+            saved; a third less time in the writing process.
+        encoder_threads: Threads of each video encoder (LeRobot's default when unset).
     """
 
     start_xyz_noise: list[float] | None = field(
@@ -66,6 +71,8 @@ class DoorRecordConfig(DoorSceneConfig):
     push_to_hub: bool = False
     private: bool = False
     use_videos: bool = True
+    streaming_encoding: bool = True
+    encoder_threads: int | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -106,30 +113,32 @@ def dataset_features(cfg: DoorSceneConfig, use_videos: bool = True) -> dict[str,
     }
 
 
-def simulate_episode(scene_kwargs: dict, episode_length: int, seed: int) -> tuple[int, list[dict] | None]:
+def make_recording_env(scene_kwargs: dict, episode_length: int) -> gym.Env:
+    """The env a recording process simulates all its episodes in (built once: the scene takes 0.2-1 s)."""
+    return gym.make(
+        "gym_door/OpenDoor-v0", max_episode_steps=episode_length, terminate_on_success=False, **scene_kwargs
+    )
+
+
+def simulate_episode(env: gym.Env, seed: int) -> tuple[int, list[dict] | None]:
     """Run the scripted expert for one episode; return its frames, or None when it failed.
 
     The episode runs its full length (no termination on success), like the paper's T = 180 demonstrations,
-    which also teach the policy to hold the door open.
+    which also teach the policy to hold the door open. `reset(seed)` fixes everything about an episode, so
+    it does not matter which episodes `env` ran before (tested).
     """
-    env = gym.make(
-        "gym_door/OpenDoor-v0", max_episode_steps=episode_length, terminate_on_success=False, **scene_kwargs
-    )
-    try:
-        obs, info = env.reset(seed=seed)
-        expert = DoorExpert(env.unwrapped.fps)
-        expert.reset(env.unwrapped.privileged_state())
-        frames, success = [], False
-        for _ in range(episode_length):
-            action = expert.act(env.unwrapped.privileged_state())
-            frames.append(_frame(obs, info, action, seed))
-            obs, _, terminated, truncated, info = env.step(action)
-            success = success or bool(info["is_success"])
-            if terminated or truncated:
-                break
-        return seed, frames if success else None
-    finally:
-        env.close()
+    obs, info = env.reset(seed=seed)
+    expert = DoorExpert(env.unwrapped.fps)
+    expert.reset(env.unwrapped.privileged_state())
+    frames, success = [], False
+    for _ in range(env.spec.max_episode_steps):
+        action = expert.act(env.unwrapped.privileged_state())
+        frames.append(_frame(obs, info, action, seed))
+        obs, _, terminated, truncated, info = env.step(action)
+        success = success or bool(info["is_success"])
+        if terminated or truncated:
+            break
+    return seed, frames if success else None
 
 
 def _frame(obs: dict, info: dict, action: np.ndarray, seed: int) -> dict:
@@ -148,9 +157,18 @@ def _frame(obs: dict, info: dict, action: np.ndarray, seed: int) -> dict:
     }
 
 
-def _ignore_sigint() -> None:
+_worker_env: gym.Env | None = None  # the env of a worker process of the recording pool
+
+
+def _init_worker(scene_kwargs: dict, episode_length: int) -> None:
     # Workers leave Ctrl-C to the parent, which finalises the dataset and terminates them.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    global _worker_env
+    _worker_env = make_recording_env(scene_kwargs, episode_length)
+
+
+def _simulate_in_worker(seed: int) -> tuple[int, list[dict] | None]:
+    return simulate_episode(_worker_env, seed)
 
 
 def recorded_seeds(root: Path) -> set[int]:
@@ -169,7 +187,7 @@ def open_dataset(cfg: DoorRecordConfig) -> tuple[LeRobotDataset, set[int]]:
     root = cfg.dataset_root
     features = dataset_features(cfg, cfg.use_videos)
     if (root / "meta" / "info.json").exists():
-        dataset = LeRobotDataset.resume(cfg.repo_id, root=root)
+        dataset = LeRobotDataset.resume(cfg.repo_id, root=root, **_writer_kwargs(cfg))
         for key, ft in features.items():
             have = dataset.meta.features.get(key)
             if have is None or tuple(have["shape"]) != tuple(ft["shape"]) or have["dtype"] != ft["dtype"]:
@@ -191,8 +209,13 @@ def open_dataset(cfg: DoorRecordConfig) -> tuple[LeRobotDataset, set[int]]:
         root=root,
         robot_type=cfg.robot,
         use_videos=cfg.use_videos,
+        **_writer_kwargs(cfg),
     )
     return dataset, set()
+
+
+def _writer_kwargs(cfg: DoorRecordConfig) -> dict:
+    return {"streaming_encoding": cfg.streaming_encoding, "encoder_threads": cfg.encoder_threads}
 
 
 def _seeds(first: int, skip: set[int]) -> Iterator[int]:
@@ -205,17 +228,18 @@ def _seeds(first: int, skip: set[int]) -> Iterator[int]:
 
 def _episodes(cfg: DoorRecordConfig, seeds: Iterator[int], pool) -> Iterator[tuple[int, list[dict] | None]]:
     """Simulated episodes in seed order, keeping at most 2 per worker in flight."""
-    args = (cfg.scene_kwargs(), cfg.episode_length)
     if pool is None:
-        for seed in seeds:
-            yield simulate_episode(*args, seed)
+        env = make_recording_env(cfg.scene_kwargs(), cfg.episode_length)
+        try:
+            for seed in seeds:
+                yield simulate_episode(env, seed)
+        finally:
+            env.close()
         return
-    window = deque(
-        pool.apply_async(simulate_episode, (*args, next(seeds))) for _ in range(2 * cfg.num_workers)
-    )
+    window = deque(pool.apply_async(_simulate_in_worker, (next(seeds),)) for _ in range(2 * cfg.num_workers))
     while True:
         yield window.popleft().get()
-        window.append(pool.apply_async(simulate_episode, (*args, next(seeds))))
+        window.append(pool.apply_async(_simulate_in_worker, (next(seeds),)))
 
 
 class _StopRequest:
@@ -245,11 +269,14 @@ def record(cfg: DoorRecordConfig) -> LeRobotDataset:
     """Record `cfg.num_episodes` successful expert episodes into the dataset at `cfg.dataset_root`."""
     dataset, done_seeds = open_dataset(cfg)
     kept, dropped = 0, []
-    pool = mp.get_context("spawn").Pool(cfg.num_workers, _ignore_sigint) if cfg.num_workers > 1 else None
+    pool = None
+    if cfg.num_workers > 1:
+        init_args = (cfg.scene_kwargs(), cfg.episode_length)
+        pool = mp.get_context("spawn").Pool(cfg.num_workers, _init_worker, init_args)
     progress = tqdm(total=cfg.num_episodes, desc=f"Recording variation {cfg.variation}", unit="episode")
     try:
-        with _StopRequest() as stop:
-            for seed, frames in _episodes(cfg, _seeds(cfg.seed, done_seeds), pool):
+        with _StopRequest() as stop, closing(_episodes(cfg, _seeds(cfg.seed, done_seeds), pool)) as episodes:
+            for seed, frames in episodes:
                 if frames is None:
                     dropped.append(seed)
                     progress.set_postfix(dropped=len(dropped))

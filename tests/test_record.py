@@ -12,7 +12,14 @@ import pytest
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_objectcentric.record import SEED_KEY, DoorRecordConfig, dataset_features, record
+from lerobot_objectcentric.record import (
+    SEED_KEY,
+    DoorRecordConfig,
+    dataset_features,
+    make_recording_env,
+    record,
+    simulate_episode,
+)
 
 # Short episodes keep the tests fast; the expert opens the door past 25 degrees well within them.
 SHORT = {"episode_length": 60, "observation_height": 64, "observation_width": 64, "cloud_render_scale": 2}
@@ -67,6 +74,30 @@ def test_recording_is_deterministic(tmp_path):
     for i in (0, 30, 59):
         for key in ("observation.state", "observation.point_cloud", "action", "observation.contact_label"):
             torch.testing.assert_close(a[i][key], b[i][key], rtol=0, atol=0)
+
+
+def test_an_episode_does_not_depend_on_the_episodes_simulated_before_it_in_the_same_env():
+    # Each recording process keeps one env for all its episodes, so the frames must not depend on them.
+    scene = DoorRecordConfig(repo_id="test/door", **SHORT).scene_kwargs()
+    used, fresh = (make_recording_env(scene, SHORT["episode_length"]) for _ in range(2))
+    try:
+        simulate_episode(used, 3)
+        (_, after), (_, alone) = simulate_episode(used, 4), simulate_episode(fresh, 4)
+    finally:
+        used.close()
+        fresh.close()
+    assert after is not None and len(after) == len(alone) == SHORT["episode_length"]
+    for a, b in zip(after, alone, strict=True):
+        for key, value in a.items():
+            np.testing.assert_array_equal(value, b[key], err_msg=key)
+
+
+def test_videos_encoded_after_the_episode_match_the_streamed_ones(tmp_path):
+    streamed = _record(tmp_path / "streamed", num_episodes=1, seed=2)
+    after = _record(tmp_path / "after", num_episodes=1, seed=2, streaming_encoding=False)
+    for i in (0, 59):
+        for key in ("observation.images.front", "observation.images.front_depth"):
+            torch.testing.assert_close(streamed[i][key], after[i][key], atol=0, rtol=0)  # same encoder
 
 
 def test_records_with_the_ur5e(tmp_path):

@@ -54,7 +54,8 @@ class DoorRecordConfig(DoorSceneConfig):
         use_videos: Store the camera streams as MP4 videos (else PNG images).
         streaming_encoding: Encode the videos while an episode's frames are added (LeRobot's streaming
             encoder) rather than writing every frame as a PNG and encoding them all when the episode is
-            saved; a third less time in the writing process.
+            saved; a third less time in the writing process. Every frame is kept (the encoder's queue
+            holds a whole episode).
         encoder_threads: Threads of each video encoder (LeRobot's default when unset).
     """
 
@@ -215,7 +216,13 @@ def open_dataset(cfg: DoorRecordConfig) -> tuple[LeRobotDataset, set[int]]:
 
 
 def _writer_kwargs(cfg: DoorRecordConfig) -> dict:
-    return {"streaming_encoding": cfg.streaming_encoding, "encoder_threads": cfg.encoder_threads}
+    """LeRobot's streaming encoder drops a frame when its queue is full (made for live cameras, which
+    cannot wait); here a whole episode's frames fit in the queue, so none is ever dropped."""
+    return {
+        "streaming_encoding": cfg.streaming_encoding,
+        "encoder_threads": cfg.encoder_threads,
+        "encoder_queue_maxsize": cfg.episode_length + 1,
+    }
 
 
 def _seeds(first: int, skip: set[int]) -> Iterator[int]:

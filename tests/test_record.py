@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+import av
 import numpy as np
 import pytest
 import torch
@@ -93,10 +94,15 @@ def test_an_episode_does_not_depend_on_the_episodes_simulated_before_it_in_the_s
 
 
 def test_videos_encoded_after_the_episode_match_the_streamed_ones(tmp_path):
-    streamed = _record(tmp_path / "streamed", num_episodes=1, seed=2)
-    after = _record(tmp_path / "after", num_episodes=1, seed=2, streaming_encoding=False)
-    for i in (0, 59):
-        for key in ("observation.images.front", "observation.images.front_depth"):
+    streamed = _record(tmp_path / "streamed", num_episodes=2, seed=2)
+    after = _record(tmp_path / "after", num_episodes=2, seed=2, streaming_encoding=False)
+    for ds in (streamed, after):  # no frame dropped: every video holds every frame of the dataset
+        for key in ds.meta.video_keys:
+            (path,) = (ds.root / "videos" / key).glob("**/*.mp4")
+            with av.open(str(path)) as container:
+                assert sum(1 for _ in container.decode(video=0)) == ds.num_frames, key
+    for i in (0, 59, 60, 119):
+        for key in streamed.meta.video_keys:
             torch.testing.assert_close(streamed[i][key], after[i][key], atol=0, rtol=0)  # same encoder
 
 

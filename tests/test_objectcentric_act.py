@@ -323,6 +323,19 @@ def test_bfloat16_inference_is_close_to_float32_and_follows_weight_updates():
     )
 
 
+@pytest.mark.parametrize("native", [True, False])
+def test_emulated_bfloat16_gets_one_warning_naming_the_fix(monkeypatch, caplog, native):
+    monkeypatch.setattr(modeling, "has_native_bfloat16", lambda device: native)
+    policy, preprocessor, _ = make_policy(contact_source="oracle", inference_dtype="bfloat16")
+    obs = preprocessor(observation(door_scene(torch.Generator(), 0.0, torch.tensor([0.6, 0.0, 0.5]))))
+    with caplog.at_level("WARNING"):
+        policy.predict_action_chunk(obs)
+        policy.predict_action_chunk(obs)
+    warnings = [r.getMessage() for r in caplog.records if "bfloat16" in r.getMessage()]
+    assert len(warnings) == (0 if native else 1)
+    assert native or "--policy.inference_dtype=float32" in warnings[0]
+
+
 @pytest.mark.parametrize(
     "overrides",
     [{}, {"contact_point_mode": "argmax"}, {"contact_source": "oracle"}, {"contact_votes": False}],

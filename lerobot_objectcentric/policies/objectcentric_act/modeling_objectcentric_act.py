@@ -53,6 +53,15 @@ SEGMENTATION_PREFIX = "model.segmentation."
 VOTE_WEIGHT = f"{SEGMENTATION_PREFIX}vote.weight"
 
 
+def has_native_bfloat16(device: torch.device) -> bool:
+    """Whether `device` multiplies bfloat16 matrices in hardware (a CPU: AMX or AVX-512 BF16, via oneDNN)."""
+    if device.type == "cpu":
+        return torch.ops.mkldnn._is_mkldnn_bf16_supported()
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    return True
+
+
 class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, PreTrainedPolicy):
     """Object-centric imitation policy for articulated-object manipulation (door opening)."""
 
@@ -71,6 +80,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         self.config = config
         self.model = ObjectCentricACT(config)
         self._bfloat16_cache: tuple[tuple, dict[str, Tensor]] | None = None  # see `_bfloat16_weights`
+        self._bfloat16_checked = False  # see `_warn_if_bfloat16_is_emulated`
         if config.temporal_ensemble_coeff is not None:
             self.temporal_ensembler = ACTTemporalEnsembler(config.temporal_ensemble_coeff, config.chunk_size)
         self.reset()
@@ -185,12 +195,27 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         module = self.model.get_submodule(name)
         if self.config.inference_dtype == "float32":
             return module(*args)
+        self._warn_if_bfloat16_is_emulated(args[0].device)
         prefix = f"{name}." if name else ""
         weights = {
             k.removeprefix(prefix): w for k, w in self._bfloat16_weights().items() if k.startswith(prefix)
         }
         with torch.autocast(args[0].device.type, dtype=torch.bfloat16):
             return functional_call(module, weights, args)
+
+    def _warn_if_bfloat16_is_emulated(self, device: torch.device) -> None:
+        """bfloat16 is a speed option, and without bfloat16 matrix units it is the slowest one: on an AVX2
+        CPU (no AMX, no AVX-512 BF16) a 512 x 2048 matrix product ran at 0.2 G multiply-adds/s against 27 in
+        float32. Warn once, naming the fix, rather than switch precision behind the user's back."""
+        if self._bfloat16_checked:
+            return
+        self._bfloat16_checked = True
+        if not has_native_bfloat16(device):
+            logging.warning(
+                "inference_dtype='bfloat16' on %s, which has no native bfloat16 matrix multiply: it is "
+                "emulated and far slower than float32 here. Use --policy.inference_dtype=float32.",
+                device,
+            )
 
     def _bfloat16_weights(self) -> dict[str, Tensor]:
         """`self.model`'s parameters with the matrices in bfloat16, cast again when a parameter changed (an

@@ -96,8 +96,9 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             `kl_weight` is the paper's beta.
         inference_dtype: Precision of the networks when predicting a chunk: "float32", or "bfloat16" (the
             PointNet, DP3 encoder and transformer under `torch.autocast`; the door fit, p* and the frame
-            transforms stay float32). On CPUs with AMX / AVX-512 bf16 it is several times faster; measure the
-            success rate before relying on it. Training always runs in float32.
+            transforms stay float32). On CPUs with AMX / AVX-512 bf16 it is about 1.6x faster; elsewhere it
+            is emulated and several times slower (a warning says so). Measure the success rate before
+            relying on it. Training always runs in float32.
         lambda_position, lambda_rotation, lambda_width: lambda_p, lambda_r, lambda_w of algorithm 3.1. The paper
             balances the three MSE terms "at one tenth of training"; without a finished run to read that off,
             the defaults are ~1 / variance of each component in the contact frame on recorded door

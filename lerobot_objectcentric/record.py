@@ -158,17 +158,20 @@ def _frame(obs: dict, info: dict, action: np.ndarray, seed: int) -> dict:
     }
 
 
+def _ignore_sigint() -> None:
+    # Workers leave Ctrl-C to the parent, which finalises the dataset and terminates them.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 _worker_env: gym.Env | None = None  # the env of a worker process of the recording pool
 
 
-def _init_worker(scene_kwargs: dict, episode_length: int) -> None:
-    # Workers leave Ctrl-C to the parent, which finalises the dataset and terminates them.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _simulate_in_worker(scene_kwargs: dict, episode_length: int, seed: int) -> tuple[int, list[dict] | None]:
+    # Made at the first episode, not in the pool's initializer: an error there (a door placement the env
+    # refuses) then reaches the parent through the result instead of respawning workers forever.
     global _worker_env
-    _worker_env = make_recording_env(scene_kwargs, episode_length)
-
-
-def _simulate_in_worker(seed: int) -> tuple[int, list[dict] | None]:
+    if _worker_env is None:
+        _worker_env = make_recording_env(scene_kwargs, episode_length)
     return simulate_episode(_worker_env, seed)
 
 
@@ -243,10 +246,13 @@ def _episodes(cfg: DoorRecordConfig, seeds: Iterator[int], pool) -> Iterator[tup
         finally:
             env.close()
         return
-    window = deque(pool.apply_async(_simulate_in_worker, (next(seeds),)) for _ in range(2 * cfg.num_workers))
+    args = (cfg.scene_kwargs(), cfg.episode_length)
+    window = deque(
+        pool.apply_async(_simulate_in_worker, (*args, next(seeds))) for _ in range(2 * cfg.num_workers)
+    )
     while True:
         yield window.popleft().get()
-        window.append(pool.apply_async(_simulate_in_worker, (next(seeds),)))
+        window.append(pool.apply_async(_simulate_in_worker, (*args, next(seeds))))
 
 
 class _StopRequest:
@@ -276,10 +282,7 @@ def record(cfg: DoorRecordConfig) -> LeRobotDataset:
     """Record `cfg.num_episodes` successful expert episodes into the dataset at `cfg.dataset_root`."""
     dataset, done_seeds = open_dataset(cfg)
     kept, dropped = 0, []
-    pool = None
-    if cfg.num_workers > 1:
-        init_args = (cfg.scene_kwargs(), cfg.episode_length)
-        pool = mp.get_context("spawn").Pool(cfg.num_workers, _init_worker, init_args)
+    pool = mp.get_context("spawn").Pool(cfg.num_workers, _ignore_sigint) if cfg.num_workers > 1 else None
     progress = tqdm(total=cfg.num_episodes, desc=f"Recording variation {cfg.variation}", unit="episode")
     try:
         with _StopRequest() as stop, closing(_episodes(cfg, _seeds(cfg.seed, done_seeds), pool)) as episodes:

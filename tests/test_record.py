@@ -93,6 +93,12 @@ def test_an_episode_does_not_depend_on_the_episodes_simulated_before_it_in_the_s
             np.testing.assert_array_equal(value, b[key], err_msg=key)
 
 
+def test_a_placement_the_env_refuses_reaches_the_caller_from_the_workers(tmp_path):
+    # The knob ranges accept it; the env refuses it (the closed door cuts through the arm).
+    with pytest.raises(ValueError, match="overlaps the arm"):
+        _record(tmp_path / "door", num_episodes=1, num_workers=2, door_xy=[0.5, 0.3], door_yaw_deg=-30.0)
+
+
 def test_videos_encoded_after_the_episode_match_the_streamed_ones(tmp_path):
     streamed = _record(tmp_path / "streamed", num_episodes=2, seed=2)
     after = _record(tmp_path / "after", num_episodes=2, seed=2, streaming_encoding=False)

@@ -54,8 +54,8 @@ class DoorRecordConfig(DoorSceneConfig):
         use_videos: Store the camera streams as MP4 videos (else PNG images).
         streaming_encoding: Encode the videos while an episode's frames are added (LeRobot's streaming
             encoder) rather than writing every frame as a PNG and encoding them all when the episode is
-            saved; a third less time in the writing process. Every frame is kept (the encoder's queue
-            holds a whole episode).
+            saved; the encoding overlaps the rest of the writing (about 1 s less per episode here, the
+            same CPU). Every frame is kept (the encoder's queue holds a whole episode).
         encoder_threads: Threads of each video encoder (LeRobot's default when unset).
     """
 

@@ -13,8 +13,12 @@ setup:
 demo: setup
 	$(BIN)/lerobot-door-demo
 
+# Two pytest workers (`TEST_WORKERS=0` runs in one process); most of the suite's time is fresh Pythons of
+# the LeRobot CLIs, one core each. `loadgroup` keeps the tests that share a fixture (xdist_group) together.
+TEST_WORKERS ?= 2
+
 test: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 lint: setup
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .

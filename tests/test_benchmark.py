@@ -253,9 +253,14 @@ def _eval_infos(out: Path) -> dict[tuple[str, int], dict]:
 
 
 @pytest.mark.slow
-def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(tmp_path, monkeypatch):
+@pytest.mark.xdist_group("tiny_benchmark")  # shares the recorded demos with the other tests of the group
+@pytest.mark.timeout(1200)  # with the shared benchmark's run when it comes first, beside another worker
+def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(
+    tmp_path, monkeypatch, tiny_objectcentric_benchmark
+):
+    dataset, other_run = tiny_objectcentric_benchmark  # the same preset and seed: the same demos
     out = tmp_path / "bench"
-    cfg = _tiny(out, variations=[1, 2])
+    cfg = _tiny(out, variations=[1, 2], dataset_root=str(dataset))
     results = benchmark.run(cfg)
 
     # Every file exists and parses; the numbers are those of the eval_info.json files.
@@ -282,11 +287,13 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(tmp_path
     ran = [json.loads(line) for line in (out / COMMAND_LOG).read_text().splitlines()]
     order = [r["job"] for r in ran]
     assert sorted(r["kind"] for r in ran) == sorted(
-        ["record"] * 2 + ["train", "curves", "eval", "eval"] * 2 + ["speed"]
+        ["record"] + ["train", "curves", "eval", "eval"] * 2 + ["speed"]
     )
+    assert results["this_run"][0] == {"job": "record 2 demos", "kind": "record", "status": "reused"}
     for method in ("act", "dp3"):
         trained = order.index(f"train {method} seed 0")
-        assert order.index("record 2 demos") < trained < order.index(f"curves {method} seed 0")
+        assert trained < order.index(f"curves {method} seed 0")
+        assert order.index("record 1 validation demos") < order.index(f"curves {method} seed 0")
         assert all(trained < order.index(f"eval {method} seed 0 variation {v}") for v in (1, 2))
     assert order[-1] == "inference speed"
     by_kind = {r["kind"]: r for r in ran}
@@ -294,7 +301,9 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(tmp_path
     assert by_kind["eval"]["command"][0].endswith("lerobot-eval")
     # The held-out demos have their own seeds; each training has its curves, listed in results.json.
     records = {r["job"]: r["command"] for r in ran}
-    assert "--seed=50000" in records["record 1 validation demos"] and "--seed=0" in records["record 2 demos"]
+    recorded = [json.loads(line) for line in (other_run / COMMAND_LOG).read_text().splitlines()]
+    assert "--seed=0" in next(r["command"] for r in recorded if r["job"] == "record 2 demos")
+    assert "--seed=50000" in records["record 1 validation demos"]
     assert results["curves"] == ["curves/act_seed0.png", "curves/dp3_seed0.png"]
     for method in ("act", "dp3"):
         numbers = json.loads((out / f"curves/{method}_seed0.json").read_text())
@@ -311,7 +320,9 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(tmp_path
     tiny = benchmark_config.PRESETS["tiny"]
     longer = tuple(f if not f.startswith("--steps=") else "--steps=3" for f in tiny.train_overrides)
     monkeypatch.setitem(benchmark_config.PRESETS, "tiny", dataclasses.replace(tiny, train_overrides=longer))
-    resumed = benchmark.run(_tiny(out, policies=["dp3"], variations=[1], measure_speed=False))
+    resumed = benchmark.run(
+        _tiny(out, policies=["dp3"], variations=[1], measure_speed=False, dataset_root=str(dataset))
+    )
     statuses = {r["job"]: r["status"] for r in resumed["this_run"]}
     assert statuses == {
         "record 2 demos": "reused",
@@ -470,11 +481,13 @@ def _result_files(out: Path) -> dict:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("tiny_benchmark")  # shares the local run with the other tests of the group
 @pytest.mark.timeout(1800)  # two benchmark runs; each submitit job is a fresh Python
-def test_tiny_benchmark_through_submitit_gives_the_results_of_the_local_launcher(tmp_path):
-    dataset = tmp_path / "dataset"
+def test_tiny_benchmark_through_submitit_gives_the_results_of_the_local_launcher(
+    tmp_path, tiny_objectcentric_benchmark
+):
+    dataset, local = tiny_objectcentric_benchmark
     kwargs = {"policies": ["objectcentric_act"], "variations": [1], "dataset_root": str(dataset)}
-    benchmark.run(_tiny(tmp_path / "local", **kwargs))
     launcher = SubmititLauncher(SlurmConfig(poll_s=0.5), train_gpus=1, use_gpus=False, cluster="local")
     results = benchmark.run(_tiny(tmp_path / "submitit", **kwargs), launcher=launcher)
     assert [(r["kind"], r["status"]) for r in results["this_run"]] == [
@@ -485,8 +498,7 @@ def test_tiny_benchmark_through_submitit_gives_the_results_of_the_local_launcher
         ("eval", "ran"),
         ("speed", "ran"),
     ]
-    local, submitted = _result_files(tmp_path / "local"), _result_files(tmp_path / "submitit")
-    assert submitted == local
+    assert _result_files(tmp_path / "submitit") == _result_files(local)
     assert (tmp_path / "submitit" / "logs" / "submitit").is_dir()
 
 

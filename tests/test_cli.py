@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 import torch
 
+# One pytest worker runs the whole module, so its module-scoped fixtures (recordings, trainings) run once.
+pytestmark = pytest.mark.xdist_group("test_cli")
 BIN = Path(sys.executable).parent
 # Small episodes and images keep every CLI run to seconds; the clouds keep their 1024 points.
 ENV_ARGS = [

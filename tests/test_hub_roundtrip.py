@@ -29,6 +29,8 @@ from hub_server.fixtures import HubServer, running_hub_server
 
 from lerobot_objectcentric.hub.model_card import PAPER_TITLE
 
+# One pytest worker runs the whole module, so its module-scoped fixtures (recordings, trainings) run once.
+pytestmark = pytest.mark.xdist_group("test_hub_roundtrip")
 BIN = Path(sys.executable).parent  # the console scripts of this environment
 DATASET_ID = "user/door_v1"
 PART2_ID = "user/door_v1_part2"

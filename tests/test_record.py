@@ -22,6 +22,8 @@ from lerobot_objectcentric.record import (
     simulate_episode,
 )
 
+# One pytest worker runs the whole module, so its module-scoped fixtures (recordings, trainings) run once.
+pytestmark = pytest.mark.xdist_group("test_record")
 # Short episodes keep the tests fast; the expert opens the door past 25 degrees well within them.
 SHORT = {"episode_length": 60, "observation_height": 64, "observation_width": 64, "cloud_render_scale": 2}
 

@@ -2,14 +2,13 @@
 
 import dataclasses
 import json
+import shutil
 
 import numpy as np
 import pytest
 
 from gym_door import variations as v
-from lerobot_objectcentric.benchmark import run as benchmark
 from lerobot_objectcentric.benchmark import sweep
-from lerobot_objectcentric.benchmark.config import BenchmarkConfig
 from lerobot_objectcentric.benchmark.jobs import COMMAND_LOG, EVAL_INFO
 from lerobot_objectcentric.benchmark.sweep import GRIDS, SweepConfig, camera_arc_position
 
@@ -97,17 +96,11 @@ def test_sweep_on_the_ur5e_evaluates_every_cell_with_the_arm_into_its_own_folder
 
 
 @pytest.mark.slow
-def test_tiny_sweep_writes_maps_that_hold_the_evaluations_and_resumes(tmp_path):
+@pytest.mark.xdist_group("tiny_benchmark")  # shares the tiny benchmark with the tests of test_benchmark
+@pytest.mark.timeout(1200)  # with the shared benchmark's run when it comes first, beside another worker
+def test_tiny_sweep_writes_maps_that_hold_the_evaluations_and_resumes(tmp_path, tiny_objectcentric_benchmark):
     bench = tmp_path / "bench"
-    benchmark.run(
-        BenchmarkConfig(
-            preset="tiny",
-            output_dir=str(bench),
-            policies=["objectcentric_act"],
-            variations=[1],
-            measure_speed=False,
-        )
-    )
+    shutil.copytree(tiny_objectcentric_benchmark[1], bench, symlinks=True)  # the sweep writes into it
     cfg = SweepConfig(benchmark_dir=str(bench), preset="tiny", grid="tiny", policies=["objectcentric_act"])
     results = sweep.run(cfg)
     out = cfg.out

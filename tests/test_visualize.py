@@ -23,6 +23,8 @@ from lerobot_objectcentric.visualize.main import DatasetSource, PolicySource, Vi
 from lerobot_objectcentric.visualize.overlay import Camera, draw_overlay, project_points
 from lerobot_objectcentric.visualize.strip import key_frames
 
+# One pytest worker runs the whole module, so its module-scoped fixtures (recordings, trainings) run once.
+pytestmark = pytest.mark.xdist_group("test_visualize")
 # Small, fast scenes; the render size differs from the observation size and is not square.
 SENSING = {"observation_height": 64, "observation_width": 64, "cloud_render_scale": 2}
 SCENE = {**SENSING, "episode_length": 5, "render_height": 96, "render_width": 128}

@@ -22,11 +22,11 @@ from lerobot_objectcentric.benchmark.jobs import (
     COMMAND_LOG,
     EVAL_INFO,
     Job,
+    camera_keys,
     checkpoint_step,
     eval_job,
     time_left,
     train_job,
-    video_keys,
 )
 from lerobot_objectcentric.benchmark.launchers import LocalLauncher, SlurmConfig, SubmititLauncher
 from lerobot_objectcentric.benchmark.report import summarise
@@ -109,17 +109,21 @@ def test_methods_that_read_no_image_train_on_a_copy_of_the_demos_without_videos(
         "--dataset.repo_id=local/door_v1",
         f"--dataset.root={cfg.dataset}",
     ]
-    copy = tmp_path / "dataset_no_videos"
+    copy = tmp_path / "dataset_no_cameras"
     for method in ("dp3", "objectcentric_act", "objectcentric_act_base_frame"):
         flags = dataset_flags(f"train {method} seed 0")
-        assert flags == ["--dataset.repo_id=local/door_v1_no_videos", f"--dataset.root={copy}"], method
-    assert "record demos without videos" not in [
+        assert flags == ["--dataset.repo_id=local/door_v1_no_cameras", f"--dataset.root={copy}"], method
+    assert "record demos without cameras" not in [
         j.name for j in plan(dataclasses.replace(cfg, policies=["act"]))
     ]
 
     # The copy is made (again) whenever it holds fewer episodes than the demos, into a fresh folder.
-    job = jobs["record demos without videos"]
-    features = {"action": {"dtype": "float32"}, "observation.images.front": {"dtype": "video"}}
+    job = jobs["record demos without cameras"]
+    features = {  # cameras stored as videos (the recorder's default) or as images (`--use_videos=false`)
+        "action": {"dtype": "float32"},
+        "observation.images.front": {"dtype": "video"},
+        "observation.images.front_depth": {"dtype": "image"},
+    }
     for root, episodes in ((cfg.dataset, 3), (copy, 2)):
         (root / "meta").mkdir(parents=True)
         (root / "meta" / "info.json").write_text(
@@ -132,10 +136,10 @@ def test_methods_that_read_no_image_train_on_a_copy_of_the_demos_without_videos(
     assert command[1:] == [
         "--repo_id=local/door_v1",
         f"--root={cfg.dataset}",
-        "--new_repo_id=local/door_v1_no_videos",
+        "--new_repo_id=local/door_v1_no_cameras",
         f"--new_root={copy}",
         "--operation.type=remove_feature",
-        '--operation.feature_names=["observation.images.front"]',
+        '--operation.feature_names=["observation.images.front", "observation.images.front_depth"]',
     ]
     (copy / "meta").mkdir(parents=True)
     (copy / "meta" / "info.json").write_text(json.dumps({"total_episodes": 3, "features": {}}))
@@ -335,15 +339,17 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(
         ["record"] + ["train", "curves", "eval", "eval"] * 2 + ["speed"]
     )
     assert results["this_run"][0] == {"job": "record 2 demos", "kind": "record", "status": "reused"}
-    # DP3 trained on the copy of the demos without videos that the other run made (ACT on the demos).
-    assert {"job": "record demos without videos", "kind": "record", "status": "reused"} in results["this_run"]
-    copy = cfg.video_free_dataset
+    # DP3 trained on the copy of the demos without cameras that the other run made (ACT on the demos).
+    assert {"job": "record demos without cameras", "kind": "record", "status": "reused"} in results[
+        "this_run"
+    ]
+    copy = cfg.camera_free_dataset
     assert f"--dataset.root={copy}" in next(r["command"] for r in ran if r["job"] == "train dp3 seed 0")
     assert f"--dataset.root={dataset}" in next(r["command"] for r in ran if r["job"] == "train act seed 0")
     info, copy_info = (json.loads((root / "meta" / "info.json").read_text()) for root in (dataset, copy))
-    assert video_keys(dataset) and not video_keys(copy)
+    assert camera_keys(dataset) and not camera_keys(copy)
     assert copy_info["total_frames"] == info["total_frames"] and set(copy_info["features"]) == {
-        k for k in info["features"] if k not in video_keys(dataset)
+        k for k in info["features"] if k not in camera_keys(dataset)
     }
     for method in ("act", "dp3"):
         trained = order.index(f"train {method} seed 0")
@@ -382,7 +388,7 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(
     assert statuses == {
         "record 2 demos": "reused",
         "record 1 validation demos": "reused",
-        "record demos without videos": "reused",
+        "record demos without cameras": "reused",
         "train dp3 seed 0": "ran",
         "curves dp3 seed 0": "ran",
         "eval dp3 seed 0 variation 1": "ran",
@@ -410,9 +416,9 @@ def test_plan_gives_every_job_the_jobs_it_needs_and_multi_gpu_trainings_use_acce
     cfg = BenchmarkConfig(preset="paper", output_dir=str(tmp_path), seeds=[0, 1], train_gpus=4)
     jobs = {job.name: job for job in plan(cfg)}
     trainings = [name for name in jobs if name.startswith("train ")]
-    assert jobs["record demos without videos"].after == ("record 40 demos",)
+    assert jobs["record demos without cameras"].after == ("record 40 demos",)
     for name in trainings:  # only ACT reads the videos
-        demos = "record 40 demos" if name.startswith("train act ") else "record demos without videos"
+        demos = "record 40 demos" if name.startswith("train act ") else "record demos without cameras"
         assert jobs[name].after == (demos,), name
     assert jobs["eval objectcentric_act_oracle_contact seed 1 variation 2"].after == (
         "train objectcentric_act seed 1",
@@ -552,7 +558,7 @@ def test_tiny_benchmark_through_submitit_gives_the_results_of_the_local_launcher
     assert [(r["kind"], r["status"]) for r in results["this_run"]] == [
         ("record", "reused"),  # the dataset the local run recorded
         ("record", "ran"),  # the held-out demos live in each results folder
-        ("record", "reused"),  # the copy of the demos without videos, beside them
+        ("record", "reused"),  # the copy of the demos without cameras, beside them
         ("train", "ran"),
         ("curves", "ran"),
         ("eval", "ran"),

@@ -94,7 +94,7 @@ class Method:
         train_args: Extra `lerobot-train` flags.
         eval_args: Extra `lerobot-eval` flags.
         obs_type: `--env.obs_type` at evaluation: "clouds" skips the colour render the policy does not use,
-            and such a method trains on the demos without their videos (`jobs.video_free_copy_job`).
+            and such a method trains on the demos without their cameras (`jobs.camera_free_copy_job`).
         trained_as: Evaluate the checkpoints of this other method instead of training (inference-only
             ablations: `objectcentric_act` always trains its frame on the labelled contact point).
     """
@@ -220,9 +220,9 @@ class BenchmarkConfig:
         return Path(self.dataset_root) if self.dataset_root else self.out / "dataset"
 
     @property
-    def video_free_dataset(self) -> Path:
-        """The demos without their videos, beside them, for the methods that read no image."""
-        return self.dataset.with_name(self.dataset.name + "_no_videos")
+    def camera_free_dataset(self) -> Path:
+        """The demos without their cameras, beside them, for the methods that read no image."""
+        return self.dataset.with_name(self.dataset.name + "_no_cameras")
 
     @property
     def val_dataset(self) -> Path:

@@ -81,21 +81,22 @@ def record_job(root: Path, repo_id: str, num_demos: int, args: list[str], name: 
     return Job("record", name, lambda: dataset_episodes(root) >= num_demos, command)
 
 
-def video_keys(root: Path) -> list[str]:
-    """The features of the LeRobotDataset at `root` that are stored as videos."""
+def camera_keys(root: Path) -> list[str]:
+    """The camera features (stored as videos or as images) of the LeRobotDataset at `root`."""
     features = json.loads((root / "meta" / "info.json").read_text())["features"]
-    return [key for key, feature in features.items() if feature["dtype"] == "video"]
+    return [key for key, feature in features.items() if feature["dtype"] in ("video", "image")]
 
 
-def video_free_copy_job(
+def camera_free_copy_job(
     name: str, source: tuple[str, Path], copy: tuple[str, Path], after: tuple[str, ...]
 ) -> Job:
-    """Copy the dataset `source` (repo id, root) without its videos to `copy`, with LeRobot's
+    """Copy the dataset `source` (repo id, root) without its camera features to `copy`, with LeRobot's
     `lerobot-edit-dataset` (`remove_feature`), whenever the copy holds fewer episodes than the source.
 
-    For the policies that read no image: LeRobot's loader decodes every video of every sample, needed or
-    not (DP3, two observation steps: 59-64 ms per sample against 17-27 ms without the videos, measured), and
-    the remaining columns and their statistics are the same, so a training on the copy gives the same weights.
+    For the policies that read no image: LeRobot's loader decodes every camera of every sample, needed or
+    not (DP3, two observation steps: 59-64 ms per sample against 17-27 ms without the two videos, measured),
+    and the remaining columns and their statistics are the same, so a training on the copy gives the same
+    weights.
     """
     (source_id, source_root), (copy_id, copy_root) = source, copy
 
@@ -111,7 +112,7 @@ def video_free_copy_job(
             f"--new_repo_id={copy_id}",
             f"--new_root={copy_root}",
             "--operation.type=remove_feature",
-            f"--operation.feature_names={json.dumps(video_keys(source_root))}",
+            f"--operation.feature_names={json.dumps(camera_keys(source_root))}",
         ]
 
     return Job("record", name, done, command, after=after)

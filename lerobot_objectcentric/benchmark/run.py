@@ -34,18 +34,18 @@ from lerobot_objectcentric.benchmark.config import (
 )
 from lerobot_objectcentric.benchmark.jobs import (
     Job,
+    camera_free_copy_job,
     curves_job,
     eval_job,
     log_file,
     record_job,
     speed_job,
     train_job,
-    video_free_copy_job,
 )
 from lerobot_objectcentric.benchmark.launchers import Launcher, make_launcher
 
 REPO_ID = "local/door_v1"
-VIDEO_FREE_REPO_ID = "local/door_v1_no_videos"
+CAMERA_FREE_REPO_ID = "local/door_v1_no_cameras"
 VAL_REPO_ID = "local/door_val"
 EVAL_SEED = 100_000  # first evaluation episode seed: far from the demonstration seeds (0, 1, ...)
 VAL_SEED = 50_000  # first held-out demonstration seed: neither a training demo's nor an evaluation's
@@ -58,7 +58,7 @@ def _reads_images(method: Method) -> bool:
 
 def _train_args(cfg: BenchmarkConfig, method: Method, seed: int) -> list[str]:
     repo_id, root = (
-        (REPO_ID, cfg.dataset) if _reads_images(method) else (VIDEO_FREE_REPO_ID, cfg.video_free_dataset)
+        (REPO_ID, cfg.dataset) if _reads_images(method) else (CAMERA_FREE_REPO_ID, cfg.camera_free_dataset)
     )
     return [
         f"--config_path={cfg.config_file(method)}",
@@ -95,7 +95,7 @@ def _eval_args(cfg: BenchmarkConfig, method: Method, variation: int, robot: str 
 
 def plan(cfg: BenchmarkConfig) -> list[Job]:
     """Every job of the run, in order: record the demos and the held-out demos (and copy the demos without
-    their videos for the methods that read no image); per trained method and seed,
+    their cameras for the methods that read no image); per trained method and seed,
     the training, its curves and then the evaluations of its checkpoint (so results come in while the run
     goes on); the speed measurement."""
     settings = cfg.settings
@@ -112,14 +112,14 @@ def plan(cfg: BenchmarkConfig) -> list[Job]:
         jobs.append(val_record)
     trained = [m for m in METHODS.values() if any((x.trained_as or x.name) == m.name for x in methods)]
     if not all(_reads_images(m) for m in trained):
-        copy = (VIDEO_FREE_REPO_ID, cfg.video_free_dataset)
-        no_videos = video_free_copy_job(
-            "record demos without videos", (REPO_ID, cfg.dataset), copy, (record.name,)
+        copy = (CAMERA_FREE_REPO_ID, cfg.camera_free_dataset)
+        no_cameras = camera_free_copy_job(
+            "record demos without cameras", (REPO_ID, cfg.dataset), copy, (record.name,)
         )
-        jobs.append(no_videos)
+        jobs.append(no_cameras)
     for method in trained:
         steps = training_budget(cfg, method)["steps"]
-        needs = (record.name,) if _reads_images(method) else (no_videos.name,)
+        needs = (record.name,) if _reads_images(method) else (no_cameras.name,)
         for seed in cfg.seed_list():
             train_dir = cfg.train_dir(method, seed)
             name, args = f"train {method.name} seed {seed}", _train_args(cfg, method, seed)

@@ -3,8 +3,9 @@
 LeRobot 0.6.1's writer runs `embed_images` on every saved episode: a per-row `datasets.map` of
 `embed_table_storage`, which changes only the columns whose feature embeds files (`Image`, `Audio`, ...:
 `datasets.features.features.require_storage_embed`). The door datasets keep their images in videos, so no
-column qualifies, yet the map converts every row with its clouds: 0.8 s of the ~5 CPU-s it takes to write a
-180-frame episode (2-core AMD EPYC). Datasets with such a column are embedded as before.
+column qualifies, yet the map converts every row with its clouds: about 0.4 CPU-s of the 3-5 it takes to
+write a 180-frame episode (2-core AMD EPYC, `benchmarks/bench_writer_patch.py`). Datasets with such a column
+are embedded as before.
 """
 
 import datasets

@@ -1,14 +1,19 @@
 """`--env.type=door`: LeRobot's view of the `gym_door` environment."""
 
+import functools
 from dataclasses import dataclass, field
 
+import gymnasium as gym
+from gymnasium.vector import AutoresetMode
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD, OBS_SCENE_POINT_CLOUD
+from lerobot_objectcentric.worker_start import fork_is_safe
 
 POSE_DIM = 10  # position (3) + rotation 6-D (6) + gripper width (1)
+START_METHODS = ("auto", "fork", "forkserver")
 
 
 @dataclass
@@ -113,11 +118,18 @@ class DoorSceneConfig:
 @EnvConfig.register_subclass("door")
 @dataclass
 class DoorEnv(DoorSceneConfig, EnvConfig):
-    """A Panda or UR5e opening a hinged door (`gym_door/OpenDoor-v0`); see `DoorSceneConfig` for the knobs."""
+    """A Panda or UR5e opening a hinged door (`gym_door/OpenDoor-v0`); see `DoorSceneConfig` for the knobs.
+
+    `start_method` starts the workers of parallel envs (`lerobot-eval --eval.batch_size>1`): "fork" copies
+    this process, which has imported LeRobot already; LeRobot's "forkserver" first imports the `lerobot-eval`
+    script in a new process (`lerobot_objectcentric.worker_start`). "auto" (the default) forks where
+    `fork_is_safe()`, else uses the forkserver.
+    """
 
     task: str | None = "OpenDoor-v0"
     fps: int = 10
     render_mode: str = "rgb_array"
+    start_method: str = "auto"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(
         default_factory=lambda: {
@@ -133,6 +145,8 @@ class DoorEnv(DoorSceneConfig, EnvConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.start_method not in START_METHODS:
+            raise ValueError(f"start_method={self.start_method!r} is unknown; choose one of {START_METHODS}.")
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(POSE_DIM,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(POSE_DIM,)),
@@ -148,6 +162,28 @@ class DoorEnv(DoorSceneConfig, EnvConfig):
             self.features["pixels/front_depth"] = PolicyFeature(type=FeatureType.VISUAL, shape=image)
         if self.obs_contact_label:
             self.features["contact_label"] = PolicyFeature(type=FeatureType.STATE, shape=(self.num_points,))
+
+    def resolved_start_method(self) -> str:
+        """ "fork" or "forkserver": `start_method` with "auto" decided for this process now."""
+        if self.start_method == "auto":
+            return "fork" if fork_is_safe() else "forkserver"
+        return self.start_method
+
+    def create_envs(
+        self, n_envs: int, use_async_envs: bool = False
+    ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
+        """LeRobot's `{"door": {0: VectorEnv}}`; an AsyncVectorEnv's workers are forked when
+        `resolved_start_method()` says so, else LeRobot makes them."""
+        if not (use_async_envs and n_envs > 1) or self.resolved_start_method() == "forkserver":
+            return super().create_envs(n_envs, use_async_envs)
+        # Forked workers inherit the gym registry (`__post_init__` imported gym_door), so nothing is pickled.
+        make_one = functools.partial(
+            gym.make, self.gym_id, disable_env_checker=self.disable_env_checker, **self.gym_kwargs
+        )
+        envs = gym.vector.AsyncVectorEnv(
+            [make_one] * n_envs, autoreset_mode=AutoresetMode.SAME_STEP, context="fork"
+        )
+        return {self.type: {0: envs}}
 
     @property
     def gym_kwargs(self) -> dict:

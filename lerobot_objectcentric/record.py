@@ -1,6 +1,7 @@
 """`lerobot-door-record`: scripted-expert demonstrations of door opening, written as a LeRobotDataset v3.
 
-Episodes are simulated in `num_workers` processes and written by this one process, in seed order, so a
+Episodes are simulated in `num_workers` processes (forked from this one where
+`worker_start.fork_is_safe()`, else spawned) and written by this one process, in seed order, so a
 recording is reproducible whatever the number of workers. Only successful expert episodes are kept. An
 interrupted recording (Ctrl-C, SIGTERM) is finalised with the episodes finished so far; running the
 command again on the same `root` appends to it, skipping seeds already recorded.
@@ -20,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import ACTION, HF_LEROBOT_HOME, OBS_IMAGES, OBS_STATE
+from lerobot.utils.utils import init_logging
 from tqdm import tqdm
 
 from gym_door import variations
@@ -27,6 +29,7 @@ from gym_door.constants import TASK
 from gym_door.expert import DoorExpert
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD, OBS_SCENE_POINT_CLOUD
 from lerobot_objectcentric.env_config import POSE_DIM, DoorSceneConfig
+from lerobot_objectcentric.worker_start import fork_is_safe
 
 POSE_NAMES = ["x", "y", "z", "r6d_0", "r6d_1", "r6d_2", "r6d_3", "r6d_4", "r6d_5", "gripper_width"]
 SEED_KEY = "episode_seed"
@@ -282,7 +285,11 @@ def record(cfg: DoorRecordConfig) -> LeRobotDataset:
     """Record `cfg.num_episodes` successful expert episodes into the dataset at `cfg.dataset_root`."""
     dataset, done_seeds = open_dataset(cfg)
     kept, dropped = 0, []
-    pool = mp.get_context("spawn").Pool(cfg.num_workers, _ignore_sigint) if cfg.num_workers > 1 else None
+    pool = None
+    if cfg.num_workers > 1:
+        start_method = "fork" if fork_is_safe() else "spawn"
+        logging.info("Simulating in %d worker processes (started by %s).", cfg.num_workers, start_method)
+        pool = mp.get_context(start_method).Pool(cfg.num_workers, _ignore_sigint)
     progress = tqdm(total=cfg.num_episodes, desc=f"Recording variation {cfg.variation}", unit="episode")
     try:
         with _StopRequest() as stop, closing(_episodes(cfg, _seeds(cfg.seed, done_seeds), pool)) as episodes:
@@ -323,7 +330,7 @@ def record(cfg: DoorRecordConfig) -> LeRobotDataset:
 
 
 def main() -> None:
-    logging.basicConfig(level=logging.INFO)
+    init_logging()
     record(draccus.parse(DoorRecordConfig))
 
 

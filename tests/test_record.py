@@ -158,6 +158,26 @@ def test_bad_arguments_get_clear_errors(kwargs, match):
         DoorRecordConfig(**{"repo_id": "test/door", **kwargs})
 
 
+def test_workers_forked_by_the_cli_record_what_one_process_records(tmp_path):
+    # A new `lerobot-door-record` has made no GL context yet, so it forks its workers (and says so).
+    root = tmp_path / "forked"
+    cmd = [
+        sys.executable, "-m", "lerobot_objectcentric.record", "--repo_id=test/door", f"--root={root}",
+        "--num_episodes=2", "--num_workers=2", "--seed=5", "--episode_length=60", "--observation_height=64",
+        "--observation_width=64", "--cloud_render_scale=2",
+    ]  # fmt: skip
+    result = subprocess.run(cmd, env=os.environ, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "Simulating in 2 worker processes (started by fork)." in result.stderr
+    forked = LeRobotDataset("test/door", root=root)
+    alone = _record(tmp_path / "alone", num_episodes=2, seed=5)
+    assert forked.num_frames == alone.num_frames == 2 * SHORT["episode_length"]
+    keys = ("observation.state", "observation.point_cloud", "action", SEED_KEY, "observation.images.front")
+    for i in (0, 59, 60, 119):
+        for key in keys:
+            torch.testing.assert_close(forked[i][key], alone[i][key], rtol=0, atol=0)
+
+
 def test_interrupted_recording_stays_loadable(tmp_path):
     root = tmp_path / "door"
     cmd = [

@@ -21,6 +21,17 @@ RGB_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.FLOOR_GEOM_GROUP, c.VISUAL_GEOM_GROUP)
 SENSING_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.FLOOR_GEOM_GROUP, c.SENSING_GEOM_GROUP)
 CLOUD_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.SENSING_GEOM_GROUP)
 
+_gl_contexts_made = 0  # in this process; see `made_gl_context`
+
+
+def made_gl_context() -> bool:
+    """Whether this process has made a GL context (freed or not).
+
+    EGL's state and the software rasteriser's (llvmpipe) threads do not survive a `fork`, so a process that
+    made one must not fork env workers that render (`lerobot_objectcentric.env_config.DoorEnv.create_envs`).
+    """
+    return _gl_contexts_made > 0
+
 
 def _option(groups: tuple[int, ...]) -> mujoco.MjvOption:
     option = mujoco.MjvOption()
@@ -33,8 +44,10 @@ class CameraRenderer:
     """Renders one fixed camera of `model` at the given image sizes (each at most the offscreen buffer)."""
 
     def __init__(self, model: mujoco.MjModel, camera: str, max_height: int, max_width: int):
+        global _gl_contexts_made
         self._model = model
         self._gl = mujoco.GLContext(max_width, max_height)
+        _gl_contexts_made += 1
         self._gl.make_current()
         self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)

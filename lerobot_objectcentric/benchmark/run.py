@@ -17,9 +17,9 @@ other `--eval_robots`), `logs/`, `commands.jsonl`, `speed.json`,
 
 import itertools
 import json
-import logging
 
 import draccus
+from lerobot.utils.utils import init_logging
 
 from lerobot_objectcentric.benchmark import report
 from lerobot_objectcentric.benchmark.config import (
@@ -186,13 +186,13 @@ def run(cfg: BenchmarkConfig, launcher: Launcher | None = None) -> dict:
 
 
 def main() -> None:
-    logging.basicConfig(level=logging.INFO)
+    init_logging()
     run(draccus.parse(BenchmarkConfig))
 
 
 def demo_main() -> None:
     """`lerobot-door-demo`: the whole loop on the embedded defaults (objectcentric_act, cpu preset, 1 seed)."""
-    logging.basicConfig(level=logging.INFO)
+    init_logging()
     run(draccus.parse(DemoConfig))
 
 

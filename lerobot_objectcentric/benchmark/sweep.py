@@ -16,7 +16,6 @@ another arm than the Panda): `eval/<method>/seed<S>/<axis>/<cell>/`,
 the corner of the knob ranges nearest the robot) is not evaluated; `sweep.json` gives the reason.
 """
 
-import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
@@ -24,6 +23,7 @@ from pathlib import Path
 
 import draccus
 import numpy as np
+from lerobot.utils.utils import init_logging
 
 from gym_door import variations as v
 from gym_door.env import DoorEnv
@@ -271,7 +271,7 @@ def run(cfg: SweepConfig) -> dict:
 
 
 def main() -> None:
-    logging.basicConfig(level=logging.INFO)
+    init_logging()
     run(draccus.parse(SweepConfig))
 
 

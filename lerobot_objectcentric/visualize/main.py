@@ -9,11 +9,11 @@ PNG strip of key frames in the form of the paper's Figure 4-4 and, with `--rerun
 """
 
 import json
-import logging
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import draccus
+from lerobot.utils.utils import init_logging
 
 import lerobot_objectcentric  # noqa: F401  (registers the policies, processor steps and the door env)
 from lerobot_objectcentric.env_config import DoorEnv, DoorSceneConfig
@@ -108,7 +108,7 @@ def visualize(cfg: VisualizeConfig) -> dict[str, str | int | bool]:
 
 
 def main() -> None:
-    logging.basicConfig(level=logging.INFO)
+    init_logging()
     summary = visualize(draccus.parse(VisualizeConfig))
     print(json.dumps(summary, indent=2))
 

@@ -164,7 +164,7 @@ class DoorEnv(DoorSceneConfig, EnvConfig):
             self.features["contact_label"] = PolicyFeature(type=FeatureType.STATE, shape=(self.num_points,))
 
     def resolved_start_method(self) -> str:
-        """ "fork" or "forkserver": `start_method` with "auto" decided for this process now."""
+        """`start_method`, with "auto" decided for this process as it is now: "fork" or "forkserver"."""
         if self.start_method == "auto":
             return "fork" if fork_is_safe() else "forkserver"
         return self.start_method

@@ -28,7 +28,7 @@ def made_gl_context() -> bool:
     """Whether this process has made a GL context (freed or not).
 
     EGL's state and the software rasteriser's (llvmpipe) threads do not survive a `fork`, so a process that
-    made one must not fork env workers that render (`lerobot_objectcentric.env_config.DoorEnv.create_envs`).
+    made one must not fork workers that render.
     """
     return _gl_contexts_made > 0
 

@@ -1,8 +1,8 @@
 """How env worker processes start: forked from this process where that is safe, else from a new interpreter.
 
 A new worker (`spawn`, or the `forkserver` that LeRobot's AsyncVectorEnv uses) first imports the script
-that launched it, which for any LeRobot CLI is all of LeRobot: about 10 s of one core on a 2-core CPU before
-its first env exists. A forked worker inherits those imports and builds its env in about a second.
+that launched it, which for any LeRobot CLI is all of LeRobot: about 9 s of one core on a 2-core AMD EPYC
+before its first env exists. A forked worker inherits those imports and builds its env in about a second.
 """
 
 import sys

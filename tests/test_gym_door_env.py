@@ -5,6 +5,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -308,6 +309,27 @@ def test_unreachable_target_is_clamped_and_episode_goes_on():
     assert info["ik_clamped"] and not (terminated or truncated)
     obs, *_, info = env.step(hold(obs))
     assert np.all(np.isfinite(obs["agent_pos"]))
+
+
+@pytest.mark.parametrize("fps", [10, 15])
+def test_joint_targets_ramp_linearly_to_the_ik_solution(fps, monkeypatch):
+    env = DoorEnv(obs_type="state", fps=fps)
+    obs, _ = env.reset(seed=0)
+    q_before = env.data.ctrl[env._arm_ctrl].copy()
+    sent = []
+    step = mujoco.mj_step
+    monkeypatch.setattr(
+        mujoco, "mj_step", lambda m, d: (sent.append(d.ctrl[env._arm_ctrl].copy()), step(m, d))
+    )
+    target = hold(obs)
+    target[:3] += [0.03, -0.02, 0.04]
+    env.step(target)
+    q_target = env.controller._configuration.q
+    assert len(sent) == env.n_substeps
+    for k, q in enumerate(sent, start=1):
+        np.testing.assert_allclose(
+            q, q_before + (q_target - q_before) * k / env.n_substeps, rtol=0, atol=1e-12
+        )
 
 
 def test_rot6d_round_trip_and_orthonormality():

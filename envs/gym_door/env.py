@@ -142,6 +142,7 @@ class DoorEnv(gym.Env):
         self.data = mujoco.MjData(self.model)
         scene.place_camera(self.model, self._camera_xyz, self._camera_lookat)
         self.n_substeps = max(1, round(1.0 / (self.fps * self.model.opt.timestep)))
+        self._ramp_fractions = (np.arange(1, self.n_substeps + 1) / self.n_substeps)[:, None]
         self.controller = ArmController(
             scene.build_arm_model(robot),
             dict(zip(self.arm.joints, self.arm.max_velocity, strict=True)),
@@ -241,11 +242,12 @@ class DoorEnv(gym.Env):
     def step(self, action: np.ndarray):
         action = self._check_action(action)
         q_target, clamped = self.controller.solve(action[:3], rot6d_to_matrix(action[3:9]))
-        q_start = self.data.ctrl[self._arm_ctrl].copy()
+        q_start = self.data.ctrl[self._arm_ctrl]
         self.data.ctrl[self._gripper_ctrl] = gripper_ctrl(action[9])
-        for k in range(1, self.n_substeps + 1):
-            # Ramp the joint targets over the control period: smoother than a step for the stiff servos.
-            self.data.ctrl[self._arm_ctrl] = q_start + (q_target - q_start) * (k / self.n_substeps)
+        # Ramp the joint targets over the control period: smoother than a step for the stiff servos.
+        ramp = q_start + (q_target - q_start) * self._ramp_fractions
+        for q in ramp:
+            self.data.ctrl[self._arm_ctrl] = q
             mujoco.mj_step(self.model, self.data)
         obs, info = self._observe(ik_clamped=clamped)
         terminated = self.terminate_on_success and self._is_success

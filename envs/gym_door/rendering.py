@@ -10,6 +10,7 @@ so a pass made only for the clouds leaves it out and gives the same clouds.
 """
 
 import atexit
+import os
 import weakref
 
 import mujoco
@@ -20,6 +21,11 @@ from gym_door import constants as c
 RGB_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.FLOOR_GEOM_GROUP, c.VISUAL_GEOM_GROUP)
 SENSING_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.FLOOR_GEOM_GROUP, c.SENSING_GEOM_GROUP)
 CLOUD_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.SENSING_GEOM_GROUP)
+
+# llvmpipe's rasteriser threads (one per core by default) cost more in hand-offs than they save on these
+# small images: rendering in the calling thread makes the sensing pass ~1.5x and a 128 px colour image
+# ~1.4x faster on 2 cores, with the same pixels. Read when the first GL display is initialised.
+RASTERISER_THREADS = "0"
 
 _gl_contexts_made = 0  # in this process; see `made_gl_context`
 
@@ -46,6 +52,7 @@ class CameraRenderer:
     def __init__(self, model: mujoco.MjModel, camera: str, max_height: int, max_width: int):
         global _gl_contexts_made
         self._model = model
+        os.environ.setdefault("LP_NUM_THREADS", RASTERISER_THREADS)  # a user's own setting wins
         self._gl = mujoco.GLContext(max_width, max_height)
         _gl_contexts_made += 1
         self._gl.make_current()
@@ -59,6 +66,7 @@ class CameraRenderer:
         self._rgb_option = _option(RGB_GEOM_GROUPS)
         self._sensing_option = _option(SENSING_GEOM_GROUPS)
         self._cloud_option = _option(CLOUD_GEOM_GROUPS)
+        self._segid_lookups: dict[int, np.ndarray] = {}
         # Free the context before MuJoCo's own exit hook terminates the EGL display (registered when the
         # first context was made, so this later hook runs first); otherwise garbage collection at exit
         # prints EGL errors. A weak reference keeps the hook from holding the renderer alive.
@@ -87,7 +95,8 @@ class CameraRenderer:
             depth: float32 (height, width) [m] (the far plane where nothing is drawn).
             geom_ids: int32 (height, width), -1 for the background.
         """
-        self._update(data, self._sensing_option if floor else self._cloud_option)
+        option = self._sensing_option if floor else self._cloud_option
+        self._update(data, option)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
         rect = mujoco.MjrRect(0, 0, width, height)
@@ -97,7 +106,9 @@ class CameraRenderer:
         mujoco.mjr_readPixels(colour, zbuffer, rect, self._context)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = False
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = False
-        return np.flipud(self._linear_depth(zbuffer)), np.flipud(self._geom_ids(colour))
+        return np.flipud(self._linear_depth(zbuffer)), np.flipud(
+            self._geom_ids(colour, self._segid_lookup(option))
+        )
 
     def close(self) -> None:
         """Free the GL resources (safe to call twice)."""
@@ -125,12 +136,25 @@ class CameraRenderer:
         d_coef = np.float32(-0.5) * d_coef
         return (d_coef / (zbuffer.astype(np.float64) + c_coef)).astype(np.float32)
 
-    def _geom_ids(self, colour: np.ndarray) -> np.ndarray:
+    def _segid_lookup(self, option: mujoco.MjvOption) -> np.ndarray:
+        """Scene-geom index + 1 -> model geom id (-1: background or not a geom) for the scene just updated.
+
+        `mjv_updateScene` adds the geoms of the enabled groups in model order, whatever the state, so the
+        table is made once per option (walking the scene's geoms in Python costs 0.2 ms a frame); a
+        different geom count (another option, a changed model) makes it again.
+        """
+        lookup = self._segid_lookups.get(id(option))
+        if lookup is None or len(lookup) != self._scene.ngeom + 1:
+            lookup = np.full(self._scene.ngeom + 1, -1, dtype=np.int32)
+            for geom in self._scene.geoms[: self._scene.ngeom]:
+                if geom.segid >= 0 and geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                    lookup[geom.segid + 1] = geom.objid
+            self._segid_lookups[id(option)] = lookup
+        return lookup
+
+    @staticmethod
+    def _geom_ids(colour: np.ndarray, lookup: np.ndarray) -> np.ndarray:
         # Colour = scene-geom index + 1 (0 = background); map it to the model geom id.
         segid = colour[..., 0].astype(np.int32) | (colour[..., 1].astype(np.int32) << 8)
         segid |= colour[..., 2].astype(np.int32) << 16
-        lookup = np.full(self._scene.ngeom + 1, -1, dtype=np.int32)
-        for geom in self._scene.geoms[: self._scene.ngeom]:
-            if geom.segid >= 0 and geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
-                lookup[geom.segid + 1] = geom.objid
-        return lookup[np.clip(segid, 0, self._scene.ngeom)]
+        return lookup[np.clip(segid, 0, len(lookup) - 1)]

@@ -142,6 +142,23 @@ def test_forward_backward_shapes_and_every_parameter_gets_a_gradient():
     assert chunk.shape == (1, CHUNK, 10)
 
 
+@pytest.mark.parametrize("in_training", ["policy", "one submodule"])
+def test_inference_puts_every_module_in_eval_mode(in_training):
+    """Inference is in eval mode whatever lerobot-train left on (dropout off: the same chunk as in eval)."""
+    policy, preprocessor, _ = make_policy(dropout=0.5)
+    obs = preprocessor(observation(door_scene(torch.Generator(), 0.0, torch.zeros(3))))
+    policy.eval()
+    expected = policy.predict_action_chunk(obs)
+    policy.reset()  # the same contact tracking state for both chunks
+    if in_training == "policy":
+        policy.train()
+    else:
+        next(module for module in policy.modules() if isinstance(module, torch.nn.Dropout)).train()
+    chunk = policy.predict_action_chunk(obs)
+    assert not any(module.training for module in policy.modules())
+    torch.testing.assert_close(chunk, expected, rtol=0, atol=0)
+
+
 def test_votes_train_on_occluded_clouds_and_give_the_contact_point():
     """With the vote head and occlusion the loss reports the vote error, every parameter gets a gradient, and
     a few steps on one batch bring the votes of the points near p* onto it."""

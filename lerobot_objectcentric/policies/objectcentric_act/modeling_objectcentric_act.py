@@ -139,7 +139,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         """Predict a chunk of base-frame actions (B, chunk_size, 10) with z = 0 (algorithm 3.2, lines 5-10)."""
-        self.eval()
+        self._eval_mode()
         points = batch[OBS_POINT_CLOUD]
         rotation = self.door_rotation(batch)
         normalized = normalize_cloud(points, rotation)
@@ -156,7 +156,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         """Contact point p* (B, 3) in the base frame of this observation alone: from labels with
         `contact_source="oracle"`, else from the PointNet's scores by `contact_point_mode` (algorithm 3.2,
         line 6). Chunks use the tracked p* (`contact_tracking`), which also depends on earlier steps."""
-        self.eval()
+        self._eval_mode()
         rotation = self.door_rotation(batch)
         return self._contact_point(batch, normalize_cloud(batch[OBS_POINT_CLOUD], rotation), rotation)
 
@@ -169,9 +169,18 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
     @torch.no_grad()
     def contact_scores(self, batch: dict[str, Tensor]) -> Tensor:
         """Per-point contact log-probabilities (B, N) of the PointNet on the door-normalised cloud."""
-        self.eval()
+        self._eval_mode()
         normalized = normalize_cloud(batch[OBS_POINT_CLOUD], self.door_rotation(batch))
         return self._infer("segmentation", normalized)[0][..., 1].float()
+
+    def _eval_mode(self) -> None:
+        """`self.eval()` when some module is in training mode (lerobot-train evaluates between updates).
+
+        The check is cheaper than the call: `eval()` sets the flag on every module, 1.2 ms for the cpu
+        preset, which with temporal ensembling predicts a chunk at every control step.
+        """
+        if any(module.training for module in self.modules()):
+            self.eval()
 
     def door_rotation(self, batch: dict[str, Tensor]) -> Tensor:
         """World-to-door rotation R (B, 3, 3) fitted on the batch's door cloud (`geometry.door_rotations`);

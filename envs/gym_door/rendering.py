@@ -66,7 +66,7 @@ class CameraRenderer:
         self._rgb_option = _option(RGB_GEOM_GROUPS)
         self._sensing_option = _option(SENSING_GEOM_GROUPS)
         self._cloud_option = _option(CLOUD_GEOM_GROUPS)
-        self._segid_lookups: dict[int, np.ndarray] = {}
+        self._segid_lookups: dict[bool, np.ndarray] = {}  # by `floor` of `depth_and_geoms`
         # Free the context before MuJoCo's own exit hook terminates the EGL display (registered when the
         # first context was made, so this later hook runs first); otherwise garbage collection at exit
         # prints EGL errors. A weak reference keeps the hook from holding the renderer alive.
@@ -95,8 +95,7 @@ class CameraRenderer:
             depth: float32 (height, width) [m] (the far plane where nothing is drawn).
             geom_ids: int32 (height, width), -1 for the background.
         """
-        option = self._sensing_option if floor else self._cloud_option
-        self._update(data, option)
+        self._update(data, self._sensing_option if floor else self._cloud_option)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
         rect = mujoco.MjrRect(0, 0, width, height)
@@ -107,7 +106,7 @@ class CameraRenderer:
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = False
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = False
         return np.flipud(self._linear_depth(zbuffer)), np.flipud(
-            self._geom_ids(colour, self._segid_lookup(option))
+            self._geom_ids(colour, self._segid_lookup(floor))
         )
 
     def close(self) -> None:
@@ -136,20 +135,20 @@ class CameraRenderer:
         d_coef = np.float32(-0.5) * d_coef
         return (d_coef / (zbuffer.astype(np.float64) + c_coef)).astype(np.float32)
 
-    def _segid_lookup(self, option: mujoco.MjvOption) -> np.ndarray:
+    def _segid_lookup(self, floor: bool) -> np.ndarray:
         """Scene-geom index + 1 -> model geom id (-1: background or not a geom) for the scene just updated.
 
         `mjv_updateScene` adds the geoms of the enabled groups in model order, whatever the state, so the
-        table is made once per option (walking the scene's geoms in Python costs 0.2 ms a frame); a
-        different geom count (another option, a changed model) makes it again.
+        table is made once per pass (walking the scene's geoms in Python costs 0.2 ms a frame); a
+        different geom count (a changed model) makes it again.
         """
-        lookup = self._segid_lookups.get(id(option))
+        lookup = self._segid_lookups.get(floor)
         if lookup is None or len(lookup) != self._scene.ngeom + 1:
             lookup = np.full(self._scene.ngeom + 1, -1, dtype=np.int32)
             for geom in self._scene.geoms[: self._scene.ngeom]:
                 if geom.segid >= 0 and geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
                     lookup[geom.segid + 1] = geom.objid
-            self._segid_lookups[id(option)] = lookup
+            self._segid_lookups[floor] = lookup
         return lookup
 
     @staticmethod

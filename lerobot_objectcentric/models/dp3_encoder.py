@@ -3,8 +3,9 @@
 head giving a compact (64-D by default) scene feature.
 """
 
-import torch
 from torch import Tensor, nn
+
+from lerobot_objectcentric.models.pooling import relu_mlp_max_pool
 
 
 class DP3Encoder(nn.Module):
@@ -52,6 +53,5 @@ class DP3Encoder(nn.Module):
             raise ValueError(
                 f"DP3Encoder expects points of shape (B, N, {self.in_channels}), got {tuple(points.shape)}."
             )
-        per_point = self.point_mlp(points)  # (B, N, hidden[-1])
-        pooled = torch.amax(per_point, dim=1)  # (B, hidden[-1])
+        pooled = relu_mlp_max_pool(self.point_mlp, points)  # (B, hidden[-1])
         return self.projection(pooled)

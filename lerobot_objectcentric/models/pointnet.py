@@ -22,6 +22,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from lerobot_objectcentric.models.pooling import relu_mlp_max_pool
+
 
 def _shared_mlp(widths: tuple[int, ...]) -> nn.Sequential:
     """Per-point (or per-sample) `Linear -> LayerNorm -> ReLU` layers through `widths`."""
@@ -52,7 +54,7 @@ class PointNetTNet(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         """Args: x: (B, N, k) per-point features. Returns: (B, k, k) transforms."""
-        pooled = torch.amax(self.point_layers(x), dim=1)  # (B, C)
+        pooled = relu_mlp_max_pool(self.point_layers, x)  # (B, C)
         delta = self.output(self.fc_layers(pooled)).view(-1, self.k, self.k)
         return delta + torch.eye(self.k, device=x.device, dtype=x.dtype)
 
@@ -134,7 +136,7 @@ class PointNetSegmentation(nn.Module):
         local = self.local_layer(x)  # (B, N, C0)
         feature_transform = self.feature_tnet(local)  # (B, C0, C0)
         local = torch.bmm(local, feature_transform)
-        global_feature = torch.amax(self.global_layers(local), dim=1, keepdim=True)  # (B, 1, C_last)
+        global_feature = relu_mlp_max_pool(self.global_layers, local, keepdim=True)  # (B, 1, C_last)
         # The head's first layer on [local, global] is W_local local + W_global global + b: the global term is
         # the same for every point, so it is computed once per cloud instead of on N concatenated copies
         # (with the paper's widths that was 40% of the network's multiply-adds).

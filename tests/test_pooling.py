@@ -30,10 +30,14 @@ def amax_pool(mlp: nn.Sequential, points: torch.Tensor) -> torch.Tensor:
 
 
 @pytest.mark.parametrize("keepdim", [False, True])
-def test_values_are_the_max_of_the_mlp_bit_for_bit(keepdim):
+@pytest.mark.parametrize("grad", [True, False])
+def test_values_are_the_max_of_the_mlp_bit_for_bit(keepdim, grad):
+    """With a gradient (training) and without one (inference), which pool by different kernels."""
     mlp, points = make_mlp(), torch.randn(4, 300, 3)
-    pooled = relu_mlp_max_pool(mlp, points, keepdim=keepdim)
+    with torch.set_grad_enabled(grad):
+        pooled = relu_mlp_max_pool(mlp, points, keepdim=keepdim)
     assert pooled.shape == ((4, 1, 32) if keepdim else (4, 32))
+    assert pooled.requires_grad == grad
     assert torch.equal(pooled, torch.amax(mlp(points), dim=1, keepdim=keepdim))
 
 

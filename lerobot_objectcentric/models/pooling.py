@@ -10,10 +10,11 @@ def relu_mlp_max_pool(mlp: nn.Sequential, points: Tensor, keepdim: bool = False)
     ReLU is monotonic, so max_i relu(x_i) = relu(max_i x_i) bit for bit, and the last ReLU runs on the pooled
     (B, C) feature instead of on every point's (B, N, C) one. When a gradient is needed, `max` with indices
     back-propagates into the one point that holds each channel's maximum (a scatter) where `amax` builds and
-    sums a mask over all N points: the DP3 encoder's training update is ~1.5x faster on a CPU. Without one,
-    `amax` is used: its forward is ~15x faster than `max` with indices. The gradient is `amax`'s exactly, except
-    at points whose features are identical (a cloud padded with repeated points): `amax` splits the gradient
-    among them and `max` gives it to one, which is the same gradient for the weights.
+    sums a mask over all N points: the DP3 encoder's forward + backward is ~1.5x faster on a CPU (DP3's whole
+    training update ~1.25x). Without one, `amax` is used: its forward is ~15x faster than `max` with indices.
+    The gradient is `amax`'s exactly, except at points whose features are identical (a cloud padded with
+    repeated points): `amax` splits the gradient among them and `max` gives it to one, which is the same
+    gradient for the weights.
 
     Args:
         mlp: Per-point layers on (B, N, C_in), the last an `nn.ReLU`.

@@ -4,9 +4,10 @@
     MUJOCO_GL=egl python benchmarks/bench_train_ab.py --policy dp3 --dataset_root <benchmark>/dataset_no_cameras \
         --repo_id local/door_v1_no_cameras --rounds 2 /tmp/old .
 
-Each round runs `lerobot-train --config_path=<checkout>/configs/<policy>_<preset>.json --steps=<steps>` once
-per checkout (that checkout and its `envs/` first on `PYTHONPATH`, one torch thread unless
-`OMP_NUM_THREADS` is set, as the benchmark's jobs run), the order reversed every round, so a machine whose
+Each round runs `lerobot-train --config_path=<checkout>/configs/<policy>_<preset's configs>.json
+--steps=<steps>` once per checkout (that checkout and its `envs/` first on `PYTHONPATH`, with the
+environment of the benchmark's jobs: the preset's torch threads unless `OMP_NUM_THREADS` is set), the order
+reversed every round, so a machine whose
 speed drifts slows every checkout alike. Prints each checkout's update time (LeRobot's logged `updt_s`,
 min / median / max over all its log lines), the median wall time of a run with start-up, and the ratio of
 the first checkout's median update to each one's. Extra `lerobot-train` flags go after `--`.
@@ -22,22 +23,21 @@ import tempfile
 import time
 from pathlib import Path
 
+from lerobot_objectcentric.benchmark.config import PRESETS, job_env
+from lerobot_objectcentric.benchmark.jobs import console_script
+
 UPDATE_SECONDS = re.compile(r"updt_s:([0-9.]+)")
 
 
-def lerobot_train() -> str:
-    """The `lerobot-train` console script of this Python's environment."""
-    script = Path(sys.executable).with_name("lerobot-train")
-    if not script.exists():
-        raise FileNotFoundError(f"lerobot-train not found beside {sys.executable}")
-    return str(script)
+def config_path(tree: Path, policy: str, preset: str) -> Path:
+    return tree / "configs" / f"{policy}_{PRESETS[preset].configs}.json"
 
 
 def train_once(tree: Path, args: argparse.Namespace, output_dir: Path) -> tuple[list[float], float]:
     """One `lerobot-train` run in `tree`; returns its logged update times [s] and its wall time [s]."""
     command = [
-        lerobot_train(),
-        f"--config_path={tree / 'configs' / f'{args.policy}_{args.preset}.json'}",
+        console_script("lerobot-train"),
+        f"--config_path={config_path(tree, args.policy, args.preset)}",
         f"--dataset.repo_id={args.repo_id}",
         f"--dataset.root={args.dataset_root.resolve()}",
         f"--steps={args.steps}",
@@ -46,8 +46,7 @@ def train_once(tree: Path, args: argparse.Namespace, output_dir: Path) -> tuple[
         f"--output_dir={output_dir}",
         *args.train_args,
     ]
-    env = {**os.environ, "PYTHONPATH": f"{tree}{os.pathsep}{tree / 'envs'}", "MUJOCO_GL": "egl"}
-    env.setdefault("OMP_NUM_THREADS", "1")
+    env = {**os.environ, **job_env(PRESETS[args.preset]), "PYTHONPATH": f"{tree}{os.pathsep}{tree / 'envs'}"}
     start = time.perf_counter()
     # Run outside the checkouts so that none of them is imported from the working directory.
     result = subprocess.run(command, env=env, cwd="/", capture_output=True, text=True)
@@ -67,7 +66,7 @@ def main() -> None:
         "trees", nargs="*", type=Path, help="checkouts to compare (the first is the reference)"
     )
     parser.add_argument("--policy", required=True, help="e.g. dp3, objectcentric_act, act")
-    parser.add_argument("--preset", default="cpu")
+    parser.add_argument("--preset", default="cpu", choices=sorted(PRESETS))
     parser.add_argument("--dataset_root", type=Path, required=True)
     parser.add_argument("--repo_id", required=True)
     parser.add_argument("--steps", type=int, default=60)
@@ -79,13 +78,9 @@ def main() -> None:
     args.train_args = argv[split + 1 :]
     if len(args.trees) < 2:
         parser.error("give at least two checkouts")
-    missing = [
-        str(tree)
-        for tree in args.trees
-        if not (tree / "configs" / f"{args.policy}_{args.preset}.json").is_file()
-    ]
+    missing = [str(tree) for tree in args.trees if not config_path(tree, args.policy, args.preset).is_file()]
     if missing:
-        parser.error(f"no configs/{args.policy}_{args.preset}.json in: {', '.join(missing)}")
+        parser.error(f"no {config_path(Path(), args.policy, args.preset)} in: {', '.join(missing)}")
     if not (args.dataset_root / "meta" / "info.json").is_file():
         parser.error(f"--dataset_root {args.dataset_root} is not a LeRobotDataset (no meta/info.json)")
     trees = [tree.resolve() for tree in args.trees]

@@ -16,6 +16,8 @@ from torch import Tensor
 POSE_DIM = 10
 # Fewest points for which a bounding box of a door cloud means anything.
 MIN_DOOR_POINTS = 10
+# Lowest height [m] of a cloud that counts as a door to scale (a door seen at all is 0.5 m or taller).
+MIN_DOOR_HEIGHT = 0.05
 _WORLD_UP = np.array([0.0, 0.0, 1.0])
 # Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
 _FACE_SLAB_WIDTH = 0.01
@@ -138,6 +140,32 @@ def normalize_cloud(points: Tensor, rotation: Tensor) -> Tensor:
         raise ValueError(f"rotation must be ({points.shape[0]}, 3, 3), got {tuple(rotation.shape)}")
     centred = points - points.mean(dim=1, keepdim=True)
     return centred @ rotation.transpose(-1, -2)
+
+
+def door_heights(normalized: Tensor) -> Tensor:
+    """Heights (B,) of door clouds aligned by `normalize_cloud`: their extent along the door's Z (the hinge).
+
+    The whole height of a panel stays in view while the handle, the arm or the opening hide parts of its
+    width, so of the door's extents this one measures its size (in policy rollouts with the default and a side
+    camera, 0.798-0.800 m on every frame at `door_scale=1`, 0.947-0.960 m at 1.2).
+    """
+    if normalized.ndim != 3 or normalized.shape[-1] != 3:
+        raise ValueError(f"normalized must be (B, N, 3), got {tuple(normalized.shape)}")
+    return normalized[..., 2].amax(dim=1) - normalized[..., 2].amin(dim=1)
+
+
+def scale_to_height(normalized: Tensor, height: Tensor | float) -> Tensor:
+    """Scales aligned door clouds (B, N, 3) about their centroid to `height` [m]; clouds flatter than
+    `MIN_DOOR_HEIGHT` (no door in view) are returned unchanged."""
+    heights = door_heights(normalized)
+    valid = heights > MIN_DOOR_HEIGHT
+    factor = torch.where(
+        valid,
+        torch.as_tensor(height, dtype=heights.dtype, device=heights.device)
+        / heights.clamp_min(MIN_DOOR_HEIGHT),
+        1.0,
+    )
+    return normalized * factor[:, None, None]
 
 
 def _validate_door_cloud(points: np.ndarray) -> np.ndarray:

@@ -39,6 +39,12 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         use_object_frame: Express state and actions in the contact frame A_t (the method). False = ablation: the
             same network in the base frame (R = I, p* = 0, cloud not centred, so the door's position stays
             visible to the policy).
+        scale_invariant_cloud: Scale the cloud the DP3 encoder sees to the height of the training doors (an
+            addition to the paper; `model.reference_door_height`, a running mean over the training batches).
+            The CVAE reads how far the door has opened off the shape of that cloud, and trained on one door
+            size it read a larger door as further open: it stopped pulling at 33 deg at `door_scale=1.2`
+            against 45 at 1.0 (the expert's final angle). State, actions and the PointNet stay in metres. A
+            checkpoint saved before this existed has no reference height and loads with False.
         contact_source: Where p* comes from at inference: "predicted" (the PointNet, algorithm 3.2) or "oracle"
             (`observation.contact_label`, needs the env's `obs_contact_label=True`). Training always uses labels.
         contact_point_mode: How the PointNet's scores give p* at inference: "topk_mean" (default:
@@ -135,6 +141,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
 
     # Object-centric frame and contact point.
     use_object_frame: bool = True
+    scale_invariant_cloud: bool = True
     contact_source: str = "predicted"
     contact_point_mode: str = "topk_mean"
     contact_topk: int = 8

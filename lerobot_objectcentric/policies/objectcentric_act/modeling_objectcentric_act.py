@@ -33,10 +33,13 @@ from torch.func import functional_call
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
 from lerobot_objectcentric.contact_tracking import ContactTrack, confident_mean, track_contact_point
 from lerobot_objectcentric.geometry import (
+    MIN_DOOR_HEIGHT,
+    door_heights,
     door_rotations,
     normalize_cloud,
     pose_from_contact_frame,
     pose_to_contact_frame,
+    scale_to_height,
 )
 from lerobot_objectcentric.hub.model_card import ObjectCentricModelCardMixin
 from lerobot_objectcentric.hub.safety import VerifiedHubLoadMixin
@@ -51,6 +54,9 @@ from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentri
 
 SEGMENTATION_PREFIX = "model.segmentation."
 VOTE_WEIGHT = f"{SEGMENTATION_PREFIX}vote.weight"
+REFERENCE_HEIGHT = "model.reference_door_height"
+# Weight of each training batch in the running mean of the door height (as BatchNorm's momentum).
+HEIGHT_MOMENTUM = 0.01
 
 
 def has_native_bfloat16(device: torch.device) -> bool:
@@ -91,15 +97,23 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
     ):
         """Load the weights; a checkpoint saved before the vote head existed (no `contact_votes` in its
         config, so the new default, True, applies) has no vote weights and loads as what it was trained as,
-        the paper's PointNet, instead of with a randomly initialised vote head."""
+        the paper's PointNet, instead of with a randomly initialised vote head. Likewise one saved before
+        `scale_invariant_cloud` has no reference door height and loads with its encoder cloud in metres."""
         with safe_open(model_file, framework="pt") as weights:
-            has_votes = VOTE_WEIGHT in set(weights.keys())  # safe_open has no `in`
-        if model.config.contact_votes and not has_votes:
+            keys = set(weights.keys())  # safe_open has no `in`
+        if model.config.contact_votes and VOTE_WEIGHT not in keys:
             logging.info(
                 "The checkpoint has no PointNet vote head (saved before it existed): contact_votes=False."
             )
             model.config.contact_votes = False
             model.model.segmentation.vote = None
+        if model.config.scale_invariant_cloud and REFERENCE_HEIGHT not in keys:
+            logging.info(
+                "The checkpoint has no reference door height (saved before it existed): "
+                "scale_invariant_cloud=False."
+            )
+            model.config.scale_invariant_cloud = False
+            model.model.reference_door_height = None
         return super()._load_as_safetensor(model, model_file, map_location, strict)
 
     def get_optim_params(self) -> list[dict]:
@@ -416,9 +430,27 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         return F.nll_loss(log_probs.reshape(-1, 2), target, weight=weight)
 
     def _encoder_cloud(self, points: Tensor, normalized: Tensor) -> Tensor:
-        """Cloud seen by the DP3 encoder: P' = R (P - centroid); the raw base-frame cloud in the ablation, so
-        that the base-frame policy still sees where the door is."""
-        return normalized if self.config.use_object_frame else points
+        """Cloud seen by the DP3 encoder: P' = R (P - centroid), with `scale_invariant_cloud` scaled to the
+        training doors' height (its running mean, updated here in training mode; the cloud stays as it is
+        until a training batch has set it); the raw base-frame cloud in the ablation, so that the base-frame
+        policy still sees where the door is."""
+        if not self.config.use_object_frame:
+            return points
+        if not self.config.scale_invariant_cloud:
+            return normalized
+        reference = self.model.reference_door_height
+        if self.training:
+            with torch.no_grad():
+                heights = door_heights(normalized.float())
+                heights = heights[heights > MIN_DOOR_HEIGHT]
+                if len(heights) > 0:
+                    mean = heights.mean()
+                    reference.copy_(
+                        torch.where(reference.isnan(), mean, reference.lerp(mean, HEIGHT_MOMENTUM))
+                    )
+        if reference.isnan():
+            return normalized
+        return scale_to_height(normalized, reference)
 
 
 class ObjectCentricACT(nn.Module):
@@ -438,6 +470,9 @@ class ObjectCentricACT(nn.Module):
             vote_head=config.contact_votes,
         )
         self.cloud_encoder = DP3Encoder(3, config.dp3_out_channels, tuple(config.dp3_hidden))
+        # Height [m] of the training doors' clouds (`scale_invariant_cloud`); NaN until the first training batch.
+        reference = torch.tensor(float("nan")) if config.scale_invariant_cloud else None
+        self.register_buffer("reference_door_height", reference)
 
         # CVAE encoder (training only), BERT-style: the CLS output gives [mu, 2 log sigma] of z.
         self.vae_encoder = ACTEncoder(config, is_vae_encoder=True)

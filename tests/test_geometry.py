@@ -8,6 +8,8 @@ from hypothesis import strategies as st
 
 from gym_door import rotations as np_rotations
 from lerobot_objectcentric.geometry import (
+    MIN_DOOR_HEIGHT,
+    door_heights,
     door_rotation_from_points,
     door_rotations,
     matrix_to_rot6d,
@@ -15,6 +17,7 @@ from lerobot_objectcentric.geometry import (
     pose_from_contact_frame,
     pose_to_contact_frame,
     rot6d_to_matrix,
+    scale_to_height,
 )
 from lerobot_objectcentric.pointcloud import resample_points
 
@@ -148,6 +151,35 @@ def test_normalize_cloud_centres_and_aligns(seed):
         normalize_cloud(points[0], rotation)
     with pytest.raises(ValueError, match="rotation must be"):
         normalize_cloud(points, rotation[:1])
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=SEEDS, scale=st.floats(0.2, 5.0), height=st.floats(0.3, 2.0))
+def test_scale_to_height_sets_the_height_and_forgets_the_size(seed, scale, height):
+    generator = torch.Generator().manual_seed(seed)
+    door = normalize_cloud(
+        torch.randn(3, 40, 3, generator=generator, dtype=torch.float64), torch.eye(3).expand(3, 3, 3).double()
+    )
+    scaled = scale_to_height(door, height)
+    torch.testing.assert_close(door_heights(scaled), torch.full((3,), height, dtype=torch.float64))
+    torch.testing.assert_close(scale_to_height(scale * door, height), scaled)  # the same door at any size
+    torch.testing.assert_close(
+        scaled.mean(dim=1), torch.zeros(3, 3, dtype=torch.float64)
+    )  # about its centroid
+
+
+def test_door_height_is_the_extent_along_the_hinge():
+    corners = torch.tensor([[[x, y, z] for x in (0.0, 0.02) for y in (0.0, 0.45) for z in (-0.4, 0.4)]])
+    torch.testing.assert_close(door_heights(corners), torch.tensor([0.8]))
+
+
+def test_scale_to_height_leaves_a_flat_or_empty_cloud_alone():
+    flat = torch.rand(2, 30, 3) * torch.tensor([1.0, 1.0, 0.5 * MIN_DOOR_HEIGHT])
+    torch.testing.assert_close(scale_to_height(flat, 0.8), flat, rtol=0, atol=0)
+    empty = torch.zeros(1, 30, 3)
+    torch.testing.assert_close(scale_to_height(empty, 0.8), empty, rtol=0, atol=0)
+    with pytest.raises(ValueError, match="normalized must be"):
+        door_heights(flat[0])
 
 
 # --- door frame --------------------------------------------------------------------------------------

@@ -13,7 +13,13 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 import lerobot_objectcentric  # noqa: F401  (registers the policy and the processor steps)
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
-from lerobot_objectcentric.geometry import door_rotations, matrix_to_rot6d, normalize_cloud, rot6d_to_matrix
+from lerobot_objectcentric.geometry import (
+    door_heights,
+    door_rotations,
+    matrix_to_rot6d,
+    normalize_cloud,
+    rot6d_to_matrix,
+)
 from lerobot_objectcentric.policies.objectcentric_act import (
     ObjectCentricACTConfig,
     ObjectCentricACTPolicy,
@@ -436,6 +442,8 @@ def test_save_and_load_round_trip_gives_identical_outputs(tmp_path):
         to_output=transition_to_policy_action,
     )
     assert loaded.config.contact_point_mode == "topk_mean"
+    assert torch.isfinite(policy.model.reference_door_height)
+    torch.testing.assert_close(loaded.model.reference_door_height, policy.model.reference_door_height)
     assert loaded.config.pointnet_widths == policy.config.pointnet_widths
     obs = observation(door_scene(torch.Generator().manual_seed(5), 0.1, torch.tensor([0.6, 0.1, 0.5])))
     expected = postprocessor(policy.predict_action_chunk(preprocessor(dict(obs))))
@@ -458,6 +466,65 @@ def test_checkpoint_saved_before_the_vote_head_loads_as_trained(tmp_path):
     with_votes, _, _ = make_policy()
     with_votes.save_pretrained(tmp_path / "votes")
     assert ObjectCentricACTPolicy.from_pretrained(tmp_path / "votes").model.segmentation.vote is not None
+
+
+def test_reference_door_height_is_the_running_mean_of_training_batches():
+    policy, preprocessor, _ = make_policy()
+    assert policy.model.reference_door_height.isnan()  # unknown before training
+    first, second = preprocessor(make_batch(seed=0)), preprocessor(make_batch(seed=1))
+
+    def mean_height(batch):
+        return door_heights(normalize_cloud(batch[OBS_POINT_CLOUD], door_rotations(batch[OBS_POINT_CLOUD])))
+
+    policy.train()
+    policy.forward(first)
+    torch.testing.assert_close(policy.model.reference_door_height, mean_height(first).mean())
+    policy.forward(second)
+    expected = mean_height(first).mean().lerp(mean_height(second).mean(), modeling.HEIGHT_MOMENTUM)
+    torch.testing.assert_close(policy.model.reference_door_height, expected)
+    scene = observation(door_scene(torch.Generator(), 0.0, torch.zeros(3)))
+    policy.predict_action_chunk(preprocessor(scaled_door(scene, 2.0)))
+    torch.testing.assert_close(policy.model.reference_door_height, expected)  # inference leaves it alone
+
+
+def scaled_door(scene: dict[str, torch.Tensor], scale: float) -> dict[str, torch.Tensor]:
+    """The scene's door `scale` times larger about its labelled contact point (which stays where it is)."""
+    points, labels = scene[OBS_POINT_CLOUD], scene[OBS_CONTACT_LABEL]
+    contact = contact_point_from_labels(points[None], labels[None])
+    return scene | {OBS_POINT_CLOUD: contact + scale * (points - contact)}
+
+
+@pytest.mark.parametrize("scale_invariant", [True, False])
+def test_a_larger_door_gives_the_same_chunk(scale_invariant, monkeypatch):
+    """With `scale_invariant_cloud` the encoder sees a door 1.3x the training doors' size as one of their
+    size, so with the same contact point, door frame and state the chunk is the same; without it, it is not.
+    (The door-frame fit, tested on its own, turns by 0.6 deg on this thick synthetic panel scaled up, so R
+    is held at the fit of the original door.)"""
+    policy, preprocessor, _ = make_policy(contact_source="oracle", scale_invariant_cloud=scale_invariant)
+    policy.train()
+    policy.forward(preprocessor(make_batch()))
+    scene = observation(door_scene(torch.Generator().manual_seed(3), 0.2, torch.tensor([0.6, 0.1, 0.5])))
+    rotation = policy.door_rotation(preprocessor(dict(scene)))
+    monkeypatch.setattr(policy, "door_rotation", lambda batch: rotation)
+    chunk, larger = (policy.predict_action_chunk(preprocessor(scaled_door(scene, s))) for s in (1.0, 1.3))
+    if scale_invariant:
+        torch.testing.assert_close(larger, chunk, atol=1e-5, rtol=0)
+    else:
+        assert (larger - chunk).abs().max() > 1e-3
+
+
+def test_checkpoint_saved_before_the_reference_height_loads_with_its_cloud_in_metres(tmp_path):
+    policy, preprocessor, _ = make_policy(scale_invariant_cloud=False)
+    policy.save_pretrained(tmp_path)
+    config = json.loads((tmp_path / "config.json").read_text())
+    del config["scale_invariant_cloud"]
+    (tmp_path / "config.json").write_text(json.dumps(config))
+
+    loaded = ObjectCentricACTPolicy.from_pretrained(tmp_path)
+    assert not loaded.config.scale_invariant_cloud and loaded.model.reference_door_height is None
+    scene = observation(door_scene(torch.Generator(), 0.1, torch.tensor([0.6, 0.1, 0.5])))
+    batch = preprocessor(scaled_door(scene, 1.2))
+    torch.testing.assert_close(loaded.predict_action_chunk(batch), policy.predict_action_chunk(batch))
 
 
 def test_contact_points_from_labels_and_scores():

@@ -42,8 +42,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         scale_invariant_cloud: Scale the cloud the DP3 encoder sees to the height of the training doors (an
             addition to the paper; `model.reference_door_height`, a running mean over the training batches).
             The CVAE reads how far the door has opened off the shape of that cloud, and trained on one door
-            size it read a larger door as further open: it stopped pulling at 33 deg at `door_scale=1.2`
-            against 45 at 1.0 (the expert's final angle). State, actions and the PointNet stay in metres. A
+            size it read a larger door as further open: it stopped pulling at 35-36 deg at `door_scale=1.2`
+            against 44-45 at 1.0 (the expert stops at 45). State, actions and the PointNet stay in metres. A
             checkpoint saved before this existed has no reference height and loads with False.
         contact_source: Where p* comes from at inference: "predicted" (the PointNet, algorithm 3.2) or "oracle"
             (`observation.contact_label`, needs the env's `obs_contact_label=True`). Training always uses labels.

@@ -431,26 +431,27 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
 
     def _encoder_cloud(self, points: Tensor, normalized: Tensor) -> Tensor:
         """Cloud seen by the DP3 encoder: P' = R (P - centroid), with `scale_invariant_cloud` scaled to the
-        training doors' height (its running mean, updated here in training mode; the cloud stays as it is
-        until a training batch has set it); the raw base-frame cloud in the ablation, so that the base-frame
-        policy still sees where the door is."""
+        training doors' height (as it is until a training batch has set that height); the raw base-frame
+        cloud in the ablation, so that the base-frame policy still sees where the door is."""
         if not self.config.use_object_frame:
             return points
         if not self.config.scale_invariant_cloud:
             return normalized
-        reference = self.model.reference_door_height
         if self.training:
-            with torch.no_grad():
-                heights = door_heights(normalized.float())
-                heights = heights[heights > MIN_DOOR_HEIGHT]
-                if len(heights) > 0:
-                    mean = heights.mean()
-                    reference.copy_(
-                        torch.where(reference.isnan(), mean, reference.lerp(mean, HEIGHT_MOMENTUM))
-                    )
-        if reference.isnan():
-            return normalized
-        return scale_to_height(normalized, reference)
+            self._update_reference_height(normalized)
+        reference = self.model.reference_door_height
+        return normalized if reference.isnan() else scale_to_height(normalized, reference)
+
+    @torch.no_grad()
+    def _update_reference_height(self, normalized: Tensor) -> None:
+        """Running mean of the training clouds' door heights (`HEIGHT_MOMENTUM` per batch; the first batch's
+        mean to start), over the clouds that show a door."""
+        heights = door_heights(normalized.float())
+        heights = heights[heights > MIN_DOOR_HEIGHT]
+        if len(heights) == 0:
+            return
+        reference, mean = self.model.reference_door_height, heights.mean()
+        reference.copy_(torch.where(reference.isnan(), mean, reference.lerp(mean, HEIGHT_MOMENTUM)))
 
 
 class ObjectCentricACT(nn.Module):

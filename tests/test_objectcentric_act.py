@@ -450,16 +450,20 @@ def test_save_and_load_round_trip_gives_identical_outputs(tmp_path):
     torch.testing.assert_close(loaded_post(loaded.predict_action_chunk(loaded_pre(dict(obs)))), expected)
 
 
+def save_and_load_without(policy: ObjectCentricACTPolicy, field: str, path) -> ObjectCentricACTPolicy:
+    """Save `policy`, drop `field` from its config.json (a checkpoint saved before the field existed), load."""
+    policy.save_pretrained(path)
+    config = json.loads((path / "config.json").read_text())
+    del config[field]
+    (path / "config.json").write_text(json.dumps(config))
+    return ObjectCentricACTPolicy.from_pretrained(path)
+
+
 def test_checkpoint_saved_before_the_vote_head_loads_as_trained(tmp_path):
     """A config.json without `contact_votes` (saved before it existed) gets the new default, True; its weights
     have no vote head, so it loads with the paper's PointNet, not a randomly initialised vote head."""
     policy, _, _ = make_policy(contact_votes=False)
-    policy.save_pretrained(tmp_path)
-    config = json.loads((tmp_path / "config.json").read_text())
-    del config["contact_votes"]
-    (tmp_path / "config.json").write_text(json.dumps(config))
-
-    loaded = ObjectCentricACTPolicy.from_pretrained(tmp_path)
+    loaded = save_and_load_without(policy, "contact_votes", tmp_path)
     assert not loaded.config.contact_votes and loaded.model.segmentation.vote is None
     batch = make_objectcentric_act_pre_post_processors(policy.config)[0](make_batch())
     torch.testing.assert_close(loaded.predict_contact_point(batch), policy.predict_contact_point(batch))
@@ -515,12 +519,7 @@ def test_a_larger_door_gives_the_same_chunk(scale_invariant, monkeypatch):
 
 def test_checkpoint_saved_before_the_reference_height_loads_with_its_cloud_in_metres(tmp_path):
     policy, preprocessor, _ = make_policy(scale_invariant_cloud=False)
-    policy.save_pretrained(tmp_path)
-    config = json.loads((tmp_path / "config.json").read_text())
-    del config["scale_invariant_cloud"]
-    (tmp_path / "config.json").write_text(json.dumps(config))
-
-    loaded = ObjectCentricACTPolicy.from_pretrained(tmp_path)
+    loaded = save_and_load_without(policy, "scale_invariant_cloud", tmp_path)
     assert not loaded.config.scale_invariant_cloud and loaded.model.reference_door_height is None
     scene = observation(door_scene(torch.Generator(), 0.1, torch.tensor([0.6, 0.1, 0.5])))
     batch = preprocessor(scaled_door(scene, 1.2))

@@ -146,8 +146,8 @@ def door_heights(normalized: Tensor) -> Tensor:
     """Heights (B,) of door clouds aligned by `normalize_cloud`: their extent along the door's Z (the hinge).
 
     The whole height of a panel stays in view while the handle, the arm or the opening hide parts of its
-    width, so of the door's extents this one measures its size (in policy rollouts with the default and a side
-    camera, 0.798-0.800 m on every frame at `door_scale=1`, 0.947-0.960 m at 1.2).
+    width, so of the door's extents this one measures its size (in policy rollouts at four placements, with the
+    default and a side camera: 0.783-0.800 m on every frame at `door_scale=1`, 0.947-0.960 m at 1.2).
     """
     if normalized.ndim != 3 or normalized.shape[-1] != 3:
         raise ValueError(f"normalized must be (B, N, 3), got {tuple(normalized.shape)}")

@@ -18,6 +18,8 @@ POSE_DIM = 10
 MIN_DOOR_POINTS = 10
 # Lowest height [m] of a cloud that counts as a door to scale (a door seen at all is 0.5 m or taller).
 MIN_DOOR_HEIGHT = 0.05
+# What `normalize_cloud` centres a cloud on (see `cloud_centers`).
+CLOUD_CENTERS = ("box", "centroid")
 _WORLD_UP = np.array([0.0, 0.0, 1.0])
 # Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
 _FACE_SLAB_WIDTH = 0.01
@@ -122,14 +124,40 @@ def pose_from_contact_frame(pose: Tensor, rotation: Tensor, contact_point: Tenso
     return _transform_pose(pose, rotation.transpose(-1, -2), torch.zeros_like(contact_point), contact_point)
 
 
-def normalize_cloud(points: Tensor, rotation: Tensor) -> Tensor:
-    """Aligns clouds with the door frame about their centroid (section 3.1 "Perception").
+def cloud_centers(points: Tensor, rotation: Tensor, center: str) -> Tensor:
+    """The centres (B, 3), base frame, that `normalize_cloud` moves to the origin.
 
-    `P' = R (P - centroid(P))`, the paper's equation without its `+ T` (see `pose_to_contact_frame`).
+    "centroid" is the paper's: the mean of the points, which follows where the camera's pixels fall on the door
+    (their density is uneven: far and turned-away parts of the panel get fewer). "box" is the middle of the
+    cloud's extent along each door axis, the centre of its oriented bounding box, and depends only on the
+    door's edges. On expert-driven episodes (4 per setting, every 5th frame) the labelled p* relative to the
+    centroid lay 8-12 cm (along Z) from where it lies at the training placement for a door turned -30 deg at
+    y > 0 and for side and high cameras; relative to the box centre, 0.7-2.1 cm.
 
     Args:
         points: (B, N, 3) clouds in the base frame [m].
         rotation: (B, 3, 3) world-to-door rotation R.
+        center: One of `CLOUD_CENTERS`.
+    """
+    if center not in CLOUD_CENTERS:
+        raise ValueError(f"center must be one of {CLOUD_CENTERS}, got {center!r}")
+    if center == "centroid":
+        return points.mean(dim=1)
+    aligned = points @ rotation.transpose(-1, -2)
+    middle = (aligned.amax(dim=1) + aligned.amin(dim=1)) / 2
+    return (middle.unsqueeze(1) @ rotation).squeeze(1)  # back to the base frame: p = p' R
+
+
+def normalize_cloud(points: Tensor, rotation: Tensor, center: str) -> Tensor:
+    """Aligns clouds with the door frame about their centre (section 3.1 "Perception").
+
+    `P' = R (P - c)` with c from `cloud_centers` (the paper's equation, with c its centroid, without its
+    `+ T`; see `pose_to_contact_frame`).
+
+    Args:
+        points: (B, N, 3) clouds in the base frame [m].
+        rotation: (B, 3, 3) world-to-door rotation R.
+        center: One of `CLOUD_CENTERS`.
 
     Returns:
         (B, N, 3) normalised clouds.
@@ -138,7 +166,7 @@ def normalize_cloud(points: Tensor, rotation: Tensor) -> Tensor:
         raise ValueError(f"points must be (B, N, 3), got {tuple(points.shape)}")
     if rotation.shape != (points.shape[0], 3, 3):
         raise ValueError(f"rotation must be ({points.shape[0]}, 3, 3), got {tuple(rotation.shape)}")
-    centred = points - points.mean(dim=1, keepdim=True)
+    centred = points - cloud_centers(points, rotation, center).unsqueeze(1)
     return centred @ rotation.transpose(-1, -2)
 
 
@@ -155,7 +183,7 @@ def door_heights(normalized: Tensor) -> Tensor:
 
 
 def scale_to_height(normalized: Tensor, height: Tensor | float) -> Tensor:
-    """Scales aligned door clouds (B, N, 3) about their centroid to `height` [m]; clouds flatter than
+    """Scales aligned door clouds (B, N, 3) about their centre (the origin) to `height` [m]; clouds flatter than
     `MIN_DOOR_HEIGHT` (no door in view) are returned unchanged."""
     heights = door_heights(normalized)
     valid = heights > MIN_DOOR_HEIGHT

@@ -188,10 +188,12 @@ def test_train_resume_finetune_and_eval_objectcentric_act(door_dataset, tmp_path
     report = tmp_path / "contact_error.json"
     subprocess.run(
         [str(BIN / "python"), "-m", "lerobot_objectcentric.benchmark.contact_error", f"--policy_path={checkpoint}",
-         "--variations=[2]", "--episodes=1", "--stride=20", f"--output={report}"],
+         "--variations=[2]", "--env.door_yaw_deg=-20", "--episodes=1", "--stride=20", f"--output={report}"],
         env=os.environ, check=True, capture_output=True, timeout=600,
     )  # fmt: skip
-    results = json.loads(report.read_text())["results"]["2"]
+    report = json.loads(report.read_text())
+    assert report["env"]["door_yaw_deg"] == -20.0  # any placement, by lerobot-eval's --env.<knob> flags
+    results = report["results"]["2"]
     for mode in ("argmax", "topk_mean"):
         assert results[mode]["n_frames"] >= 2  # the first frame, then every 20th step until the door is open
         for frames in ("first_frame", "all_frames"):

@@ -8,7 +8,9 @@ from hypothesis import strategies as st
 
 from gym_door import rotations as np_rotations
 from lerobot_objectcentric.geometry import (
+    CLOUD_CENTERS,
     MIN_DOOR_HEIGHT,
+    cloud_centers,
     door_heights,
     door_rotation_from_points,
     door_rotations,
@@ -143,14 +145,51 @@ def test_normalize_cloud_centres_and_aligns(seed):
     generator = torch.Generator().manual_seed(seed)
     points = torch.randn(2, 50, 3, generator=generator, dtype=torch.float64)
     rotation = random_rotations(generator, 2)
-    normalised = normalize_cloud(points, rotation)
+    normalised = normalize_cloud(points, rotation, "centroid")
     torch.testing.assert_close(normalised.mean(dim=1), torch.zeros(2, 3, dtype=torch.float64))
     centred = points - points.mean(dim=1, keepdim=True)
     torch.testing.assert_close(normalised[:, 0], (rotation @ centred[:, 0].unsqueeze(-1)).squeeze(-1))
+    boxed = normalize_cloud(points, rotation, "box")
+    torch.testing.assert_close(boxed.amax(dim=1), -boxed.amin(dim=1))  # the box's centre at the origin
+    torch.testing.assert_close(boxed - boxed[:, :1], normalised - normalised[:, :1])  # the same shape
     with pytest.raises(ValueError, match="points must be"):
-        normalize_cloud(points[0], rotation)
+        normalize_cloud(points[0], rotation, "box")
     with pytest.raises(ValueError, match="rotation must be"):
-        normalize_cloud(points, rotation[:1])
+        normalize_cloud(points, rotation[:1], "box")
+    with pytest.raises(ValueError, match="center must be one of"):
+        normalize_cloud(points, rotation, "median")
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=SEEDS, center=st.sampled_from(CLOUD_CENTERS))
+def test_normalized_cloud_is_that_of_the_door_wherever_it_stands(seed, center):
+    """Moving the door and its frame together (P Q^T + t, R Q^T) leaves the normalised cloud as it was."""
+    generator = torch.Generator().manual_seed(seed)
+    points = torch.randn(2, 40, 3, generator=generator, dtype=torch.float64)
+    rotation, motion = random_rotations(generator, 2), random_rotations(generator, 2)
+    shift = torch.randn(2, 1, 3, generator=generator, dtype=torch.float64)
+    moved = points @ motion.transpose(-1, -2) + shift
+    torch.testing.assert_close(
+        normalize_cloud(moved, rotation @ motion.transpose(-1, -2), center),
+        normalize_cloud(points, rotation, center),
+    )
+    torch.testing.assert_close(
+        cloud_centers(moved, rotation @ motion.transpose(-1, -2), center),
+        (cloud_centers(points, rotation, center).unsqueeze(1) @ motion.transpose(-1, -2) + shift).squeeze(1),
+    )
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=SEEDS, copies=st.integers(5, 30))
+def test_box_centre_does_not_follow_the_sampling_density(seed, copies):
+    """More points on one part of the door (a camera closer to it) move the centroid, not the box's centre."""
+    generator = torch.Generator().manual_seed(seed)
+    points = torch.randn(1, 40, 3, generator=generator, dtype=torch.float64)
+    rotation = random_rotations(generator, 1)
+    denser = torch.cat([points, points[:, 3:4].expand(1, copies, 3)], dim=1)
+    torch.testing.assert_close(cloud_centers(denser, rotation, "box"), cloud_centers(points, rotation, "box"))
+    moved = (cloud_centers(denser, rotation, "centroid") - cloud_centers(points, rotation, "centroid")).norm()
+    assert moved > 1e-3 or (points[0, 3] - points[0].mean(dim=0)).norm() < 1e-2
 
 
 @settings(max_examples=30, deadline=None)
@@ -158,7 +197,9 @@ def test_normalize_cloud_centres_and_aligns(seed):
 def test_scale_to_height_sets_the_height_and_forgets_the_size(seed, scale, height):
     generator = torch.Generator().manual_seed(seed)
     door = normalize_cloud(
-        torch.randn(3, 40, 3, generator=generator, dtype=torch.float64), torch.eye(3).expand(3, 3, 3).double()
+        torch.randn(3, 40, 3, generator=generator, dtype=torch.float64),
+        torch.eye(3).expand(3, 3, 3).double(),
+        "centroid",
     )
     scaled = scale_to_height(door, height)
     torch.testing.assert_close(door_heights(scaled), torch.full((3,), height, dtype=torch.float64))

@@ -200,13 +200,33 @@ def test_logged_contact_error_is_that_of_the_inference_rule(overrides):
     assert logged == pytest.approx(expected, abs=1e-6)
 
 
+@pytest.mark.parametrize("overrides", [{}, {"contact_votes": False}])
+@pytest.mark.parametrize("mode", ["topk_mean", "argmax"])
+def test_contact_candidates_give_the_inference_rules_p_star(overrides, mode):
+    """`contact_candidates` (the contact-error benchmark) gives the scores and points that inference takes
+    p* from: with the votes, the voted points, which then differ from the cloud."""
+    policy, preprocessor, _ = make_policy(
+        seed=5, contact_point_mode=mode, contact_tracking=False, **overrides
+    )
+    if policy.model.segmentation.vote is not None:
+        torch.nn.init.normal_(policy.model.segmentation.vote.weight, std=0.5)
+    batch = preprocessor(make_batch())
+    scores, candidates = policy.contact_candidates(batch)
+    assert scores.shape == (4, NUM_POINTS) and candidates.shape == (4, NUM_POINTS, 3)
+    torch.testing.assert_close(scores, policy.contact_scores(batch))
+    p_star = contact_point_from_scores(candidates, scores, mode, policy.config.contact_topk)
+    torch.testing.assert_close(p_star, policy.predict_contact_point(batch))
+    moved = not torch.allclose(candidates, batch[OBS_POINT_CLOUD])
+    assert moved == policy.config.contact_votes
+
+
 def test_vote_axes_take_the_votes_only_along_those_door_axes():
     policy, preprocessor, _ = make_policy(seed=5, contact_votes=True, vote_axes="xyz")
     torch.nn.init.normal_(policy.model.segmentation.vote.weight, std=0.5)
     batch = preprocessor(make_batch())
     points = batch[OBS_POINT_CLOUD]
     rotation = policy.door_rotation(batch)
-    normalized = normalize_cloud(points, rotation)
+    normalized = normalize_cloud(points, rotation, policy.config.cloud_center)
     _, votes = policy._segment(points, normalized, rotation)
     policy.config.vote_axes = "y"
     _, mixed = policy._segment(points, normalized, rotation)
@@ -478,7 +498,8 @@ def test_reference_door_height_is_the_running_mean_of_training_batches():
     first, second = preprocessor(make_batch(seed=0)), preprocessor(make_batch(seed=1))
 
     def mean_height(batch):
-        return door_heights(normalize_cloud(batch[OBS_POINT_CLOUD], door_rotations(batch[OBS_POINT_CLOUD])))
+        points = batch[OBS_POINT_CLOUD]
+        return door_heights(normalize_cloud(points, door_rotations(points), "box"))
 
     policy.train()
     policy.forward(first)
@@ -524,6 +545,48 @@ def test_checkpoint_saved_before_the_reference_height_loads_with_its_cloud_in_me
     scene = observation(door_scene(torch.Generator(), 0.1, torch.tensor([0.6, 0.1, 0.5])))
     batch = preprocessor(scaled_door(scene, 1.2))
     torch.testing.assert_close(loaded.predict_action_chunk(batch), policy.predict_action_chunk(batch))
+
+
+def test_checkpoint_saved_before_cloud_center_loads_with_the_centroid(tmp_path):
+    policy, preprocessor, _ = make_policy(cloud_center="centroid")
+    loaded = save_and_load_without(policy, "cloud_center", tmp_path)
+    assert loaded.config.cloud_center == "centroid"
+    batch = preprocessor(make_batch())
+    torch.testing.assert_close(loaded.predict_action_chunk(batch), policy.predict_action_chunk(batch))
+    boxed, _, _ = make_policy()
+    boxed.save_pretrained(tmp_path / "box")
+    assert ObjectCentricACTPolicy.from_pretrained(tmp_path / "box").config.cloud_center == "box"
+
+
+def denser(scene: dict[str, torch.Tensor], rotation: torch.Tensor, on_top: bool, copies: int = 64) -> dict:
+    """The scene's door with `copies` of its unlabelled points replaced by copies of the highest (`on_top`)
+    or lowest others: one surface, its points denser on top or at the bottom (as two cameras see it)."""
+    points, labels = scene[OBS_POINT_CLOUD].clone(), scene[OBS_CONTACT_LABEL]
+    height = (points @ rotation[0].T)[:, 2]
+    free = torch.nonzero(labels == 0).squeeze(1)
+    kept, replaced = free[:-copies], free[-copies:]
+    points[replaced] = points[kept[height[kept].argsort(descending=on_top)[:copies]]]
+    return scene | {OBS_POINT_CLOUD: points}
+
+
+@pytest.mark.parametrize("center", ["box", "centroid"])
+def test_the_chunk_does_not_follow_where_the_pixels_fall_on_the_door(center, monkeypatch):
+    """Centred on its box, the door cloud the encoder sees does not change when more of its points fall on
+    one part of the door (the encoders max-pool over points, so copies add nothing): the same chunk for the
+    same contact point, frame and state. Centred on its centroid, the chunk changes."""
+    policy, preprocessor, _ = make_policy(contact_source="oracle", cloud_center=center)
+    policy.train()
+    policy.forward(preprocessor(make_batch()))
+    scene = observation(door_scene(torch.Generator().manual_seed(3), 0.2, torch.tensor([0.6, 0.1, 0.5])))
+    rotation = policy.door_rotation(preprocessor(dict(scene)))
+    monkeypatch.setattr(policy, "door_rotation", lambda batch: rotation)
+    top, bottom = (
+        policy.predict_action_chunk(preprocessor(denser(scene, rotation, t))) for t in (True, False)
+    )
+    if center == "box":
+        torch.testing.assert_close(top, bottom, atol=1e-5, rtol=0)
+    else:
+        assert (top - bottom).abs().max() > 1e-3
 
 
 def test_contact_points_from_labels_and_scores():

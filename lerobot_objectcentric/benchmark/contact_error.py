@@ -3,16 +3,21 @@
 The scripted expert drives each episode (so the frames cover approach, grasp and pull, the states a good
 policy visits), and on every `stride`-th frame the policy's p* (through the same observation chain as
 `lerobot-eval`, see `speed.load_policy`) is compared with the ground-truth contact point, the mean of the
-labelled points (section 3.1). Both p* rules are reported: "argmax" (the paper's) and "topk_mean".
+labelled points (section 3.1). Both p* rules are reported: "argmax" (the paper's) and "topk_mean", each on
+the points inference takes p* from (with `contact_votes`, the votes). p* is that of each observation alone:
+the tracker (`contact_tracking`) is left out, as it depends on what the policy did.
 
 Usage:
     python -m lerobot_objectcentric.benchmark.contact_error --policy_path=CKPT/pretrained_model --episodes=20 \\
         --output=contact_error.json
+    # any placement, camera or arm: the `--env.<knob>` flags of lerobot-eval (`DoorSceneConfig`)
+    python -m lerobot_objectcentric.benchmark.contact_error --policy_path=... --variations=[1] \\
+        --env.door_xy=[0.45,0.15] --env.door_yaw_deg=-30 --env.robot=ur5e
 """
 
 import json
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +31,7 @@ from tqdm import tqdm
 from gym_door.expert import DoorExpert
 from lerobot_objectcentric.benchmark.speed import load_policy
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
-from lerobot_objectcentric.env_config import DoorEnv
+from lerobot_objectcentric.env_config import DoorEnv, DoorSceneConfig
 from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentric_act import (
     CONTACT_POINT_MODES,
 )
@@ -44,6 +49,8 @@ class ContactErrorConfig:
 
     Args:
         policy_path: `pretrained_model` folder of an `objectcentric_act` checkpoint.
+        env: The door world's knobs, as `lerobot-eval --env.<knob>`; its `variation` is replaced by each of
+            `variations` (so a knob set here overrides that part of every variation's placement).
         variations: Door placements to measure.
         episodes: Held-out episodes per variation (seeds `FIRST_SEED`, `FIRST_SEED + 1`, ...).
         stride: Measure every `stride`-th control step.
@@ -52,6 +59,7 @@ class ContactErrorConfig:
     """
 
     policy_path: str = ""
+    env: DoorSceneConfig = field(default_factory=DoorSceneConfig)
     variations: list[int] = field(default_factory=lambda: [1, 2, 3, 4])
     episodes: int = 20
     stride: int = 5
@@ -74,7 +82,7 @@ def measure_variation(
 ) -> dict:
     """Errors of both p* rules on `cfg.episodes` expert-driven episodes of one placement (`policy`, `to_batch`
     from `speed.load_policy`)."""
-    env_cfg = DoorEnv(variation=variation, obs_type="clouds", obs_contact_label=True)
+    env_cfg = env_config(cfg, variation)
     envs = make_env(env_cfg, n_envs=1, use_async_envs=False)
     env = next(iter(next(iter(envs.values())).values()))
     door = env.envs[0].unwrapped
@@ -89,10 +97,10 @@ def measure_variation(
                     batch = to_batch(raw)
                     points = batch[OBS_POINT_CLOUD]
                     truth = contact_point_from_labels(points, batch[OBS_CONTACT_LABEL])
-                    scores = policy.contact_scores(batch)
+                    scores, candidates = policy.contact_candidates(batch)
                     for mode in CONTACT_POINT_MODES:
                         predicted = contact_point_from_scores(
-                            points, scores, mode, policy.config.contact_topk
+                            candidates, scores, mode, policy.config.contact_topk
                         )
                         error = (predicted - truth).norm(dim=-1).item()
                         errors[mode]["all_frames"].append(error)
@@ -107,6 +115,12 @@ def measure_variation(
         mode: {"n_frames": len(e["all_frames"]), "first_frame": summarise(e["first_frame"]), "all_frames": summarise(e["all_frames"])}
         for mode, e in errors.items()
     }  # fmt: skip
+
+
+def env_config(cfg: ContactErrorConfig, variation: int) -> DoorEnv:
+    """`cfg.env` at `variation`, with the clouds and contact labels the measurement needs."""
+    knobs = asdict(cfg.env) | {"variation": variation, "obs_type": "clouds", "obs_contact_label": True}
+    return DoorEnv(**knobs)
 
 
 def markdown_table(results: dict) -> str:
@@ -131,8 +145,7 @@ def main() -> None:
         raise SystemExit("--policy_path=<checkpoint>/pretrained_model is required")
     torch.manual_seed(0)
     # The env settings that shape the observation chain are the same for every placement: load once.
-    env_cfg = DoorEnv(obs_type="clouds", obs_contact_label=True)
-    policy, to_batch, _ = load_policy(Path(cfg.policy_path), env_cfg, {}, cfg.device)
+    policy, to_batch, _ = load_policy(Path(cfg.policy_path), env_config(cfg, 1), {}, cfg.device)
     if policy.name != "objectcentric_act":
         raise ValueError(
             f"{cfg.policy_path} holds a {policy.name!r} policy; contact error needs objectcentric_act."
@@ -142,6 +155,7 @@ def main() -> None:
     if cfg.output:
         report = {
             "policy_path": cfg.policy_path,
+            "env": asdict(cfg.env),
             "episodes": cfg.episodes,
             "stride": cfg.stride,
             "results": results,

@@ -7,6 +7,7 @@ from lerobot.optim import AdamWConfig, CosineDecayWithWarmupSchedulerConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_objectcentric.constants import OBS_POINT_CLOUD
+from lerobot_objectcentric.geometry import CLOUD_CENTERS
 
 POSE_DIM = 10  # [x, y, z, rot6d (6), gripper width]
 CONTACT_SOURCES = ("predicted", "oracle")
@@ -39,6 +40,12 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         use_object_frame: Express state and actions in the contact frame A_t (the method). False = ablation: the
             same network in the base frame (R = I, p* = 0, cloud not centred, so the door's position stays
             visible to the policy).
+        cloud_center: What the door cloud is centred on in the door frame, for the PointNet and the DP3 encoder
+            (`geometry.cloud_centers`): "box" (default, an addition to the paper), the centre of its oriented
+            bounding box, or "centroid" (the paper's). The centroid moves with where the camera's pixels fall
+            on the door: seen turned away (yaw -30 at y > 0) or from the side, the handle lay 8-12 cm lower
+            relative to it than in training, and the PointNet of two of four training seeds put p* 5-14 cm
+            off there. A checkpoint whose saved config has no `cloud_center` loads with "centroid".
         scale_invariant_cloud: Scale the cloud the DP3 encoder sees to the height of the training doors (an
             addition to the paper; `model.reference_door_height`, a running mean over the training batches).
             The CVAE reads how far the door has opened off the shape of that cloud, and trained on one door
@@ -141,6 +148,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
 
     # Object-centric frame and contact point.
     use_object_frame: bool = True
+    cloud_center: str = "box"
     scale_invariant_cloud: bool = True
     contact_source: str = "predicted"
     contact_point_mode: str = "topk_mean"
@@ -227,6 +235,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             raise ValueError(
                 f"`inference_dtype` must be one of {INFERENCE_DTYPES}, got {self.inference_dtype!r}."
             )
+        if self.cloud_center not in CLOUD_CENTERS:
+            raise ValueError(f"`cloud_center` must be one of {CLOUD_CENTERS}, got {self.cloud_center!r}.")
         if self.contact_point_mode not in CONTACT_POINT_MODES:
             raise ValueError(
                 f"`contact_point_mode` must be one of {CONTACT_POINT_MODES}, got {self.contact_point_mode!r}."

@@ -2,8 +2,8 @@
 
 A PointNet segments the door cloud into contact / non-contact points; the contact point p* and the door
 rotation R (world-to-door, fitted on the door cloud when a chunk is predicted) define the contact frame A_t.
-State and action chunks are expressed in A_t, the cloud is normalised by R about its centroid and encoded by a DP3
-encoder, and an ACT-style CVAE predicts a chunk of k poses in A_t that goes back to the base frame with the
+State and action chunks are expressed in A_t, the cloud is normalised by R about its centre (`cloud_center`) and
+encoded by a DP3 encoder, and an ACT-style CVAE predicts a chunk of k poses in A_t that goes back to the base frame with the
 (R, p*) of the observation it was predicted from.
 
 The frame transforms live here, not in processor steps: at inference p* comes from this policy's own PointNet,
@@ -11,13 +11,16 @@ and only the policy knows which queued action came from which chunk (the door tu
 current frame would be the wrong one for older actions).
 """
 
+import json
 import logging
 from collections import deque
 from itertools import chain
+from pathlib import Path
 from typing import Any
 
 import torch
 import torch.nn.functional as F
+from huggingface_hub.constants import CONFIG_NAME
 from lerobot.policies.act.modeling_act import (
     ACTDecoder,
     ACTEncoder,
@@ -34,6 +37,7 @@ from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
 from lerobot_objectcentric.contact_tracking import ContactTrack, confident_mean, track_contact_point
 from lerobot_objectcentric.geometry import (
     MIN_DOOR_HEIGHT,
+    cloud_centers,
     door_heights,
     door_rotations,
     normalize_cloud,
@@ -98,9 +102,19 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         """Load the weights; a checkpoint saved before the vote head existed (no `contact_votes` in its
         config, so the new default, True, applies) has no vote weights and loads as what it was trained as,
         the paper's PointNet, instead of with a randomly initialised vote head. Likewise one saved before
-        `scale_invariant_cloud` has no reference door height and loads with its encoder cloud in metres."""
+        `scale_invariant_cloud` has no reference door height and loads with its encoder cloud in metres, and
+        one whose saved config (beside the weights, locally and in the Hub cache) has no `cloud_center` was
+        trained on clouds centred on their centroid and loads with that."""
         with safe_open(model_file, framework="pt") as weights:
             keys = set(weights.keys())  # safe_open has no `in`
+        saved_config = Path(model_file).with_name(CONFIG_NAME)
+        if (
+            model.config.cloud_center != "centroid"
+            and saved_config.is_file()
+            and "cloud_center" not in json.loads(saved_config.read_text())
+        ):
+            logging.info("The checkpoint's config has no cloud_center (saved before it existed): centroid.")
+            model.config.cloud_center = "centroid"
         if model.config.contact_votes and VOTE_WEIGHT not in keys:
             logging.info(
                 "The checkpoint has no PointNet vote head (saved before it existed): contact_votes=False."
@@ -156,7 +170,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         self._eval_mode()
         points = batch[OBS_POINT_CLOUD]
         rotation = self.door_rotation(batch)
-        normalized = normalize_cloud(points, rotation)
+        normalized = self._normalize(points, rotation)
         if self.config.use_object_frame:
             contact_point = self._contact_point(batch, normalized, rotation, track=True)
         else:
@@ -172,7 +186,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         line 6). Chunks use the tracked p* (`contact_tracking`), which also depends on earlier steps."""
         self._eval_mode()
         rotation = self.door_rotation(batch)
-        return self._contact_point(batch, normalize_cloud(batch[OBS_POINT_CLOUD], rotation), rotation)
+        return self._contact_point(batch, self._normalize(batch[OBS_POINT_CLOUD], rotation), rotation)
 
     @property
     def tracked_contact_point(self) -> Tensor | None:
@@ -183,9 +197,17 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
     @torch.no_grad()
     def contact_scores(self, batch: dict[str, Tensor]) -> Tensor:
         """Per-point contact log-probabilities (B, N) of the PointNet on the door-normalised cloud."""
+        return self.contact_candidates(batch)[0]
+
+    @torch.no_grad()
+    def contact_candidates(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        """The PointNet's contact log-probabilities (B, N) and the base-frame points (B, N, 3) p* is taken
+        from by `contact_point_from_scores`: the cloud itself, or with `contact_votes` each point moved to its
+        vote along `vote_axes`. So any p* rule can be measured as inference applies it."""
         self._eval_mode()
-        normalized = normalize_cloud(batch[OBS_POINT_CLOUD], self.door_rotation(batch))
-        return self._infer("segmentation", normalized)[0][..., 1].float()
+        points = batch[OBS_POINT_CLOUD]
+        rotation = self.door_rotation(batch)
+        return self._segment(points, self._normalize(points, rotation), rotation)
 
     def _eval_mode(self) -> None:
         """`self.eval()` when some module is in training mode (lerobot-train evaluates between updates).
@@ -207,6 +229,10 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         if not self.config.use_object_frame:
             return torch.eye(3, dtype=points.dtype, device=points.device).expand(points.shape[0], 3, 3)
         return door_rotations(points).to(points.dtype)
+
+    def _normalize(self, points: Tensor, rotation: Tensor) -> Tensor:
+        """P' = R (P - c), c the cloud's centre by `cloud_center` (`geometry.normalize_cloud`)."""
+        return normalize_cloud(points, rotation, self.config.cloud_center)
 
     def _infer(self, name: str, *args: Tensor) -> Any:
         """Call the network `self.model.<name>` (`""` = the CVAE) at `inference_dtype`.
@@ -306,7 +332,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         points = batch[OBS_POINT_CLOUD]
         labels = _contact_labels(batch)
         rotation = self.door_rotation(batch)
-        normalized = normalize_cloud(points, rotation)
+        normalized = self._normalize(points, rotation)
         segmentation, segmentation_dict = self.segmentation_loss(points, labels, rotation, normalized)
         if self.config.use_object_frame:
             contact_point = contact_point_from_labels(points, labels)
@@ -342,12 +368,12 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
 
         Args:
             points: (B, N, 3) door clouds, base frame [m]. labels: (B, N) contact labels.
-            rotation: (B, 3, 3) their door rotations. normalized: `normalize_cloud(points, rotation)`, if known.
+            rotation: (B, 3, 3) their door rotations. normalized: `self._normalize(points, rotation)`, if known.
         """
         labelled_point = contact_point_from_labels(points, labels)
         seen, seen_labels = self._occlude(points, labels, labelled_point)
         if seen is not points or normalized is None:
-            normalized = normalize_cloud(seen, rotation)
+            normalized = self._normalize(seen, rotation)
         log_probs, feature_transform, votes = self.model.segmentation(normalized)
         nll = self._segmentation_nll(log_probs, seen_labels)
         regularizer = feature_transform_regularizer(feature_transform)
@@ -366,8 +392,9 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             "contact_error_m": contact_error.item(),
         }
         if votes is not None:
-            # p* in the frame of the votes: normalize_cloud's P' = (P - centroid) R^T.
-            target = (labelled_point - seen.mean(dim=1)).unsqueeze(1) @ rotation.transpose(-1, -2)
+            # p* in the frame of the votes: normalize_cloud's P' = (P - c) R^T.
+            center = cloud_centers(seen, rotation, self.config.cloud_center)
+            target = (labelled_point - center).unsqueeze(1) @ rotation.transpose(-1, -2)
             vote_error = self._vote_error(votes, normalized, target.squeeze(1))
             loss = loss + self.config.vote_loss_weight * vote_error
             loss_dict["vote_error_m"] = vote_error.item()

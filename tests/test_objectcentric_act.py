@@ -519,18 +519,26 @@ def scaled_door(scene: dict[str, torch.Tensor], scale: float) -> dict[str, torch
     return scene | {OBS_POINT_CLOUD: contact + scale * (points - contact)}
 
 
+def frame_held_policy(monkeypatch, **overrides):
+    """An oracle-contact policy after one training step (its reference height set), a door scene, and the
+    door frame fitted on that scene, held for every later batch: variants of the scene's cloud then reach
+    the encoders with the same contact point, frame and state."""
+    policy, preprocessor, _ = make_policy(contact_source="oracle", **overrides)
+    policy.train()
+    policy.forward(preprocessor(make_batch()))
+    scene = observation(door_scene(torch.Generator().manual_seed(3), 0.2, torch.tensor([0.6, 0.1, 0.5])))
+    rotation = policy.door_rotation(preprocessor(dict(scene)))
+    monkeypatch.setattr(policy, "door_rotation", lambda batch: rotation)
+    return policy, preprocessor, scene, rotation
+
+
 @pytest.mark.parametrize("scale_invariant", [True, False])
 def test_a_larger_door_gives_the_same_chunk(scale_invariant, monkeypatch):
     """With `scale_invariant_cloud` the encoder sees a door 1.3x the training doors' size as one of their
     size, so with the same contact point, door frame and state the chunk is the same; without it, it is not.
     (The door-frame fit, tested on its own, turns by 0.6 deg on this thick synthetic panel scaled up, so R
     is held at the fit of the original door.)"""
-    policy, preprocessor, _ = make_policy(contact_source="oracle", scale_invariant_cloud=scale_invariant)
-    policy.train()
-    policy.forward(preprocessor(make_batch()))
-    scene = observation(door_scene(torch.Generator().manual_seed(3), 0.2, torch.tensor([0.6, 0.1, 0.5])))
-    rotation = policy.door_rotation(preprocessor(dict(scene)))
-    monkeypatch.setattr(policy, "door_rotation", lambda batch: rotation)
+    policy, preprocessor, scene, _ = frame_held_policy(monkeypatch, scale_invariant_cloud=scale_invariant)
     chunk, larger = (policy.predict_action_chunk(preprocessor(scaled_door(scene, s))) for s in (1.0, 1.3))
     if scale_invariant:
         torch.testing.assert_close(larger, chunk, atol=1e-5, rtol=0)
@@ -574,12 +582,7 @@ def test_the_chunk_does_not_follow_where_the_pixels_fall_on_the_door(center, mon
     """Centred on its box, the door cloud the encoder sees does not change when more of its points fall on
     one part of the door (the encoders max-pool over points, so copies add nothing): the same chunk for the
     same contact point, frame and state. Centred on its centroid, the chunk changes."""
-    policy, preprocessor, _ = make_policy(contact_source="oracle", cloud_center=center)
-    policy.train()
-    policy.forward(preprocessor(make_batch()))
-    scene = observation(door_scene(torch.Generator().manual_seed(3), 0.2, torch.tensor([0.6, 0.1, 0.5])))
-    rotation = policy.door_rotation(preprocessor(dict(scene)))
-    monkeypatch.setattr(policy, "door_rotation", lambda batch: rotation)
+    policy, preprocessor, scene, rotation = frame_held_policy(monkeypatch, cloud_center=center)
     top, bottom = (
         policy.predict_action_chunk(preprocessor(denser(scene, rotation, t))) for t in (True, False)
     )

@@ -182,18 +182,18 @@ def door_heights(normalized: Tensor) -> Tensor:
     return normalized[..., 2].amax(dim=1) - normalized[..., 2].amin(dim=1)
 
 
+def height_factors(normalized: Tensor, height: Tensor | float) -> Tensor:
+    """Factors (B,) that bring aligned door clouds to `height` [m]; 1 for clouds flatter than `MIN_DOOR_HEIGHT`
+    (no door in view)."""
+    heights = door_heights(normalized)
+    target = torch.as_tensor(height, dtype=heights.dtype, device=heights.device)
+    return torch.where(heights > MIN_DOOR_HEIGHT, target / heights.clamp_min(MIN_DOOR_HEIGHT), 1.0)
+
+
 def scale_to_height(normalized: Tensor, height: Tensor | float) -> Tensor:
     """Scales aligned door clouds (B, N, 3) about their centre (the origin) to `height` [m]; clouds flatter than
     `MIN_DOOR_HEIGHT` (no door in view) are returned unchanged."""
-    heights = door_heights(normalized)
-    valid = heights > MIN_DOOR_HEIGHT
-    factor = torch.where(
-        valid,
-        torch.as_tensor(height, dtype=heights.dtype, device=heights.device)
-        / heights.clamp_min(MIN_DOOR_HEIGHT),
-        1.0,
-    )
-    return normalized * factor[:, None, None]
+    return normalized * height_factors(normalized, height)[:, None, None]
 
 
 def _validate_door_cloud(points: np.ndarray) -> np.ndarray:

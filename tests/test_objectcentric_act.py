@@ -14,6 +14,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 import lerobot_objectcentric  # noqa: F401  (registers the policy and the processor steps)
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
 from lerobot_objectcentric.geometry import (
+    cloud_centers,
     door_heights,
     door_rotations,
     matrix_to_rot6d,
@@ -188,11 +189,13 @@ def test_votes_train_on_occluded_clouds_and_give_the_contact_point():
 @pytest.mark.parametrize("overrides", [{}, {"contact_votes": False, "contact_point_mode": "argmax"}])
 def test_logged_contact_error_is_that_of_the_inference_rule(overrides):
     """`contact_error_m` (training log, validation curves) measures the p* that inference uses: votes along
-    `vote_axes`, `contact_point_mode`; not a rule of its own."""
+    `vote_axes`, `contact_point_mode`, `contact_prior_radius`; not a rule of its own."""
     policy, preprocessor, _ = make_policy(seed=5, **overrides)
     if policy.model.segmentation.vote is not None:
         torch.nn.init.normal_(policy.model.segmentation.vote.weight, std=0.5)  # votes far from the points
     batch = preprocessor(make_batch())
+    policy.train()
+    policy.forward(batch)  # sets the reference contact point: the prior applies as well
     policy.eval()
     logged = policy.forward(batch)[1]["contact_error_m"]
     labelled = contact_point_from_labels(batch[OBS_POINT_CLOUD], batch[OBS_CONTACT_LABEL])
@@ -505,11 +508,100 @@ def test_reference_door_height_is_the_running_mean_of_training_batches():
     policy.forward(first)
     torch.testing.assert_close(policy.model.reference_door_height, mean_height(first).mean())
     policy.forward(second)
-    expected = mean_height(first).mean().lerp(mean_height(second).mean(), modeling.HEIGHT_MOMENTUM)
+    expected = mean_height(first).mean().lerp(mean_height(second).mean(), modeling.REFERENCE_MOMENTUM)
     torch.testing.assert_close(policy.model.reference_door_height, expected)
     scene = observation(door_scene(torch.Generator(), 0.0, torch.zeros(3)))
     policy.predict_action_chunk(preprocessor(scaled_door(scene, 2.0)))
     torch.testing.assert_close(policy.model.reference_door_height, expected)  # inference leaves it alone
+
+
+def test_reference_contact_point_is_the_running_mean_of_training_batches():
+    """Where the labelled p* lies in the door frame, at the training doors' height (the running mean)."""
+    policy, preprocessor, _ = make_policy()
+    assert policy.model.reference_contact_point.isnan().all()
+    first, second = preprocessor(make_batch(seed=0)), preprocessor(make_batch(seed=1))
+
+    def mean_place(batch, height):
+        points = batch[OBS_POINT_CLOUD]
+        rotation = door_rotations(points)
+        labelled = contact_point_from_labels(points, batch[OBS_CONTACT_LABEL])
+        aligned = ((labelled - cloud_centers(points, rotation, "box")).unsqueeze(1) @ rotation.mT).squeeze(1)
+        return (aligned * height / door_heights(normalize_cloud(points, rotation, "box"))[:, None]).mean(
+            dim=0
+        )
+
+    policy.train()
+    policy.forward(first)
+    expected = mean_place(first, policy.model.reference_door_height)
+    torch.testing.assert_close(policy.model.reference_contact_point, expected)
+    policy.forward(second)
+    expected = expected.lerp(
+        mean_place(second, policy.model.reference_door_height), modeling.REFERENCE_MOMENTUM
+    )
+    torch.testing.assert_close(policy.model.reference_contact_point, expected)
+    # Along the panel, the synthetic grasp point (along X the box's middle lies between the panel and the bar).
+    assert (expected[1:] - HANDLE_GRASP[1:]).norm() < 0.03
+
+
+def trained_prior_policy(radius: float | None = 0.08):
+    """A policy whose reference height and contact point are set (one training batch), in eval mode."""
+    policy, preprocessor, _ = make_policy(seed=5, contact_prior_radius=radius)
+    batch = preprocessor(make_batch())
+    policy.train()
+    policy.forward(batch)
+    policy.eval()
+    return policy, batch
+
+
+@pytest.mark.parametrize("radius", [0.08, None])
+def test_contact_prior_leaves_out_confident_points_far_from_the_training_contact(radius):
+    """The most confident point, the farthest from where p* lay in training, is p* without the prior; with
+    it, p* is the most confident point within `contact_prior_radius` of that place."""
+    policy, batch = trained_prior_policy(radius)
+    points = batch[OBS_POINT_CLOUD]
+    rotation = policy.door_rotation(batch)
+    normalized = policy._normalize(points, rotation)
+    factors = policy.model.reference_door_height / door_heights(normalized)
+    if radius is None:  # no reference kept: the batch's own labelled p*
+        labelled = contact_point_from_labels(points, batch[OBS_CONTACT_LABEL])
+        place = ((labelled - cloud_centers(points, rotation, "box")).unsqueeze(1) @ rotation.mT) * factors[
+            :, None, None
+        ]
+    else:
+        place = policy.model.reference_contact_point
+    distance = (normalized * factors[:, None, None] - place).norm(dim=-1)
+    far = distance.argmax(dim=1)
+    scores = torch.full(points.shape[:2], -5.0).scatter(1, far[:, None], -0.01)
+    scores = scores - 0.1 * distance  # among the others, the nearest is the most confident
+    gated, candidates = policy._candidates(points, normalized, rotation, scores, None)
+    chosen = contact_point_from_scores(candidates, gated, "argmax", 1)
+    expected = far if radius is None else scores.masked_fill(distance > radius, -torch.inf).argmax(dim=1)
+    torch.testing.assert_close(chosen, points[torch.arange(4), expected])
+    assert radius is None or (distance[torch.arange(4), expected] <= radius).all()
+
+
+def test_contact_prior_gives_its_place_when_no_candidate_is_near_it():
+    policy, batch = trained_prior_policy()
+    policy.model.reference_contact_point.copy_(torch.tensor([1.0, 0.0, 0.0]))  # 1 m in front of every door
+    points = batch[OBS_POINT_CLOUD]
+    rotation = policy.door_rotation(batch)
+    normalized = policy._normalize(points, rotation)
+    scores, candidates = policy._candidates(points, normalized, rotation, torch.zeros(points.shape[:2]), None)
+    torch.testing.assert_close(candidates, candidates[:, :1].expand_as(candidates))  # one place per cloud
+    place = (candidates[:, 0] - cloud_centers(points, rotation, "box")).unsqueeze(1) @ rotation.mT
+    factors = policy.model.reference_door_height / door_heights(normalized)
+    torch.testing.assert_close(
+        place.squeeze(1) * factors[:, None], torch.tensor([[1.0, 0.0, 0.0]]).expand(4, 3)
+    )
+    assert torch.isfinite(scores).all()
+
+
+def test_checkpoint_saved_before_the_contact_prior_loads_without_it(tmp_path):
+    policy, preprocessor, _ = make_policy(contact_prior_radius=None)
+    loaded = save_and_load_without(policy, "contact_prior_radius", tmp_path)
+    assert loaded.config.contact_prior_radius is None and loaded.model.reference_contact_point is None
+    batch = preprocessor(make_batch())
+    torch.testing.assert_close(loaded.predict_contact_point(batch), policy.predict_contact_point(batch))
 
 
 def scaled_door(scene: dict[str, torch.Tensor], scale: float) -> dict[str, torch.Tensor]:

@@ -61,6 +61,13 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             mean near its centre: measured on held-out door episodes, 4.8 vs 2.0 cm mean error for the same
             checkpoint (`python -m lerobot_objectcentric.benchmark.contact_error`, README).
         contact_topk: Points averaged by "topk_mean".
+        contact_prior_radius: Largest distance [m, at the training doors' size] of a candidate for p* from where
+            p* lay in the door frame of the training clouds (`model.reference_contact_point`, a running mean
+            over the training batches; an addition to the paper). Candidates farther away are left out, and
+            with none within it p* is that place. Centred on its box (`cloud_center`), the labelled p* lies
+            within 0.7-2.1 cm of that place on average in every view measured, while a PointNet seeing the
+            handle bar end-on (a door turned -30 deg at y > 0) put p* 5-14 cm off on two of four training
+            seeds. None = no prior (the paper); a checkpoint saved before this existed loads with None.
         contact_tracking: Carry p* through occlusions of the handle at inference (`contact_tracking`, an
             addition to the paper): hold the estimate with the most confident points while the door is still,
             move it with the gripper once the gripper has closed on it. With the camera behind the arm (arc
@@ -153,6 +160,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     contact_source: str = "predicted"
     contact_point_mode: str = "topk_mean"
     contact_topk: int = 8
+    contact_prior_radius: float | None = 0.08
     contact_tracking: bool = True
     contact_confidence: float = 0.5
     tracking_grasp_width: float = 0.03
@@ -234,6 +242,10 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         if self.inference_dtype not in INFERENCE_DTYPES:
             raise ValueError(
                 f"`inference_dtype` must be one of {INFERENCE_DTYPES}, got {self.inference_dtype!r}."
+            )
+        if self.contact_prior_radius is not None and not self.contact_prior_radius > 0:
+            raise ValueError(
+                f"`contact_prior_radius` must be > 0 [m] or None, got {self.contact_prior_radius}."
             )
         if self.cloud_center not in CLOUD_CENTERS:
             raise ValueError(f"`cloud_center` must be one of {CLOUD_CENTERS}, got {self.cloud_center!r}.")

@@ -40,6 +40,7 @@ from lerobot_objectcentric.geometry import (
     cloud_centers,
     door_heights,
     door_rotations,
+    height_factors,
     normalize_cloud,
     pose_from_contact_frame,
     pose_to_contact_frame,
@@ -59,8 +60,9 @@ from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentri
 SEGMENTATION_PREFIX = "model.segmentation."
 VOTE_WEIGHT = f"{SEGMENTATION_PREFIX}vote.weight"
 REFERENCE_HEIGHT = "model.reference_door_height"
+REFERENCE_CONTACT = "model.reference_contact_point"
 # Weight of each training batch in the running mean of the door height (as BatchNorm's momentum).
-HEIGHT_MOMENTUM = 0.01
+REFERENCE_MOMENTUM = 0.01
 
 
 def has_native_bfloat16(device: torch.device) -> bool:
@@ -102,7 +104,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         """Load the weights; a checkpoint saved before the vote head existed (no `contact_votes` in its
         config, so the new default, True, applies) has no vote weights and loads as what it was trained as,
         the paper's PointNet, instead of with a randomly initialised vote head. Likewise one saved before
-        `scale_invariant_cloud` has no reference door height and loads with its encoder cloud in metres, and
+        `scale_invariant_cloud` has no reference door height and loads with its encoder cloud in metres, one
+        saved before `contact_prior_radius` has no reference contact point and loads without the prior, and
         one whose saved config (beside the weights, locally and in the Hub cache) has no `cloud_center` was
         trained on clouds centred on their centroid and loads with that."""
         with safe_open(model_file, framework="pt") as weights:
@@ -128,6 +131,12 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             )
             model.config.scale_invariant_cloud = False
             model.model.reference_door_height = None
+        if model.config.contact_prior_radius is not None and REFERENCE_CONTACT not in keys:
+            logging.info(
+                "The checkpoint has no reference contact point (saved before it existed): contact_prior_radius=None."
+            )
+            model.config.contact_prior_radius = None
+            model.model.reference_contact_point = None
         return super()._load_as_safetensor(model, model_file, map_location, strict)
 
     def get_optim_params(self) -> list[dict]:
@@ -280,7 +289,36 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         """Per-point contact log-probabilities (B, N) and the points p* is estimated from (B, N, 3), base
         frame: the cloud itself, or with `contact_votes` each point moved to its vote along `vote_axes`."""
         log_probs, _, votes = self._infer("segmentation", normalized)
-        return log_probs[..., 1].float(), self._voted_points(points, normalized, votes, rotation)
+        return self._candidates(points, normalized, rotation, log_probs[..., 1].float(), votes)
+
+    def _candidates(
+        self, points: Tensor, normalized: Tensor, rotation: Tensor, scores: Tensor, votes: Tensor | None
+    ) -> tuple[Tensor, Tensor]:
+        """The scores (B, N) and base-frame points (B, N, 3) p* is taken from: the points moved to their votes
+        (`contact_votes`), those far from the training p* left out (`contact_prior_radius`)."""
+        voted = self._voted_points(points, normalized, votes, rotation)
+        prior = self.model.reference_contact_point
+        if self.config.contact_prior_radius is None or prior.isnan().any():
+            return scores, voted
+        factors = self._size_factors(normalized)[:, None, None]
+        # The candidates in the normalised frame: P' = (P - c) R^T is affine, so C' = P' + (C - P) R^T.
+        aligned = normalized + (voted - points) @ rotation.transpose(-1, -2)
+        inside = (aligned * factors - prior).norm(dim=-1) <= self.config.contact_prior_radius
+        none = ~inside.any(dim=1, keepdim=True)
+        # The prior's place in the base frame: P = P' R + c, with c = P_0 - P'_0 R.
+        place = points[:, :1] + (prior / factors - normalized[:, :1]) @ rotation
+        return (
+            scores.masked_fill(~(inside | none), -torch.inf),
+            torch.where(none.unsqueeze(-1), place.expand_as(voted), voted),
+        )
+
+    def _size_factors(self, normalized: Tensor) -> Tensor:
+        """Factors (B,) from these door clouds to the training doors' size (`scale_invariant_cloud`); 1 without
+        it, and before a training batch has set that size."""
+        reference = self.model.reference_door_height if self.config.scale_invariant_cloud else None
+        if reference is None or reference.isnan():
+            return normalized.new_ones(normalized.shape[0])
+        return height_factors(normalized, reference)
 
     def _voted_points(
         self, points: Tensor, normalized: Tensor, votes: Tensor | None, rotation: Tensor
@@ -305,10 +343,11 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         mode, topk = self.config.contact_point_mode, self.config.contact_topk
         if not (track and self.config.contact_tracking):
             return contact_point_from_scores(points, scores, mode, topk)
-        probabilities = scores.exp()
-        confident = (probabilities >= self.config.contact_confidence).sum(dim=1)
+        confident = (scores.exp() >= self.config.contact_confidence).sum(dim=1)
         if mode == "topk_mean":
-            candidate = confident_mean(points, probabilities, confident, topk)
+            # Relative to the most probable point: the same weighted mean, which cannot underflow to zero.
+            relative = (scores - scores.amax(dim=1, keepdim=True)).exp()
+            candidate = confident_mean(points, relative, confident, topk)
         else:
             candidate = contact_point_from_scores(points, scores, mode, topk)
         self._contact_track = track_contact_point(
@@ -333,6 +372,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         labels = _contact_labels(batch)
         rotation = self.door_rotation(batch)
         normalized = self._normalize(points, rotation)
+        if self.training:
+            self._update_references(points, normalized, rotation, labels)
         segmentation, segmentation_dict = self.segmentation_loss(points, labels, rotation, normalized)
         if self.config.use_object_frame:
             contact_point = contact_point_from_labels(points, labels)
@@ -379,11 +420,9 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         regularizer = feature_transform_regularizer(feature_transform)
         loss = nll + self.config.feature_transform_reg_weight * regularizer
         with torch.no_grad():  # p* by the inference rule on this observation alone (no tracking)
+            scores, candidates = self._candidates(seen, normalized, rotation, log_probs[..., 1], votes)
             predicted = contact_point_from_scores(
-                self._voted_points(seen, normalized, votes, rotation),
-                log_probs[..., 1],
-                self.config.contact_point_mode,
-                self.config.contact_topk,
+                candidates, scores, self.config.contact_point_mode, self.config.contact_topk
             )
             contact_error = (predicted - labelled_point).norm(dim=-1).mean()
         loss_dict = {
@@ -464,21 +503,33 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             return points
         if not self.config.scale_invariant_cloud:
             return normalized
-        if self.training:
-            self._update_reference_height(normalized)
         reference = self.model.reference_door_height
         return normalized if reference.isnan() else scale_to_height(normalized, reference)
 
     @torch.no_grad()
-    def _update_reference_height(self, normalized: Tensor) -> None:
-        """Running mean of the training clouds' door heights (`HEIGHT_MOMENTUM` per batch; the first batch's
-        mean to start), over the clouds that show a door."""
+    def _update_references(
+        self, points: Tensor, normalized: Tensor, rotation: Tensor, labels: Tensor
+    ) -> None:
+        """Running means over the training clouds that show a door (`REFERENCE_MOMENTUM` per batch; the first
+        batch's mean to start): their door height (`scale_invariant_cloud`), then where their labelled p*
+        lies in the door frame at that height (`contact_prior_radius`)."""
         heights = door_heights(normalized.float())
-        heights = heights[heights > MIN_DOOR_HEIGHT]
-        if len(heights) == 0:
+        door = heights > MIN_DOOR_HEIGHT
+        if not door.any():
             return
-        reference, mean = self.model.reference_door_height, heights.mean()
-        reference.copy_(torch.where(reference.isnan(), mean, reference.lerp(mean, HEIGHT_MOMENTUM)))
+        if self.config.scale_invariant_cloud:
+            _update_running_mean(self.model.reference_door_height, heights[door].mean())
+        if self.config.contact_prior_radius is not None:
+            # p*'s normalised coordinates: P' = (P - c) R^T is affine, so p*' = P'_0 + (p* - P_0) R^T.
+            offset = (contact_point_from_labels(points, labels) - points[:, 0]).unsqueeze(1)
+            aligned = normalized[:, 0] + (offset @ rotation.transpose(-1, -2))[:, 0]
+            place = aligned * self._size_factors(normalized)[:, None]
+            _update_running_mean(self.model.reference_contact_point, place[door].float().mean(dim=0))
+
+
+def _update_running_mean(reference: Tensor, mean: Tensor) -> None:
+    """`reference` moved `REFERENCE_MOMENTUM` of the way to `mean` in place; `mean` itself while it is NaN."""
+    reference.copy_(torch.where(reference.isnan(), mean, reference.lerp(mean, REFERENCE_MOMENTUM)))
 
 
 class ObjectCentricACT(nn.Module):
@@ -501,6 +552,9 @@ class ObjectCentricACT(nn.Module):
         # Height [m] of the training doors' clouds (`scale_invariant_cloud`); NaN until the first training batch.
         reference = torch.tensor(float("nan")) if config.scale_invariant_cloud else None
         self.register_buffer("reference_door_height", reference)
+        # Where the labelled p* lies in the training clouds' door frame, at that height (`contact_prior_radius`).
+        place = torch.full((3,), float("nan")) if config.contact_prior_radius is not None else None
+        self.register_buffer("reference_contact_point", place)
 
         # CVAE encoder (training only), BERT-style: the CLS output gives [mu, 2 log sigma] of z.
         self.vae_encoder = ACTEncoder(config, is_vae_encoder=True)
@@ -641,8 +695,8 @@ def contact_point_from_scores(points: Tensor, contact_scores: Tensor, mode: str,
         return points[batch_index, contact_scores.argmax(dim=1)]
     if mode != "topk_mean":
         raise ValueError(f"Unknown contact point mode {mode!r}; use 'argmax' or 'topk_mean'.")
-    scores, index = contact_scores.topk(topk, dim=1)  # (B, k)
-    weights = scores.exp()
+    scores, index = contact_scores.topk(topk, dim=1)  # (B, k), most confident first
+    weights = (scores - scores[:, :1]).exp()  # relative to the most confident: cannot underflow to zero
     selected = points[batch_index[:, None], index]  # (B, k, 3)
     return (weights.unsqueeze(-1) * selected).sum(dim=1) / weights.sum(dim=1, keepdim=True).clamp_min(1e-12)
 

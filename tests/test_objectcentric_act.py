@@ -207,16 +207,21 @@ def test_logged_contact_error_is_that_of_the_inference_rule(overrides):
 @pytest.mark.parametrize("mode", ["topk_mean", "argmax"])
 def test_contact_candidates_give_the_inference_rules_p_star(overrides, mode):
     """`contact_candidates` (the contact-error benchmark) gives the scores and points that inference takes
-    p* from: with the votes, the voted points, which then differ from the cloud."""
+    p* from: with the votes, the voted points, which then differ from the cloud; with the prior, the scores
+    of the points near the training p*."""
     policy, preprocessor, _ = make_policy(
         seed=5, contact_point_mode=mode, contact_tracking=False, **overrides
     )
     if policy.model.segmentation.vote is not None:
         torch.nn.init.normal_(policy.model.segmentation.vote.weight, std=0.5)
     batch = preprocessor(make_batch())
+    policy.train()
+    policy.forward(batch)  # sets the reference contact point: the prior applies as well
     scores, candidates = policy.contact_candidates(batch)
     assert scores.shape == (4, NUM_POINTS) and candidates.shape == (4, NUM_POINTS, 3)
-    torch.testing.assert_close(scores, policy.contact_scores(batch))
+    kept = scores.isfinite()  # the PointNet's scores, those the prior leaves out at -inf
+    torch.testing.assert_close(scores[kept], policy.contact_scores(batch)[kept])
+    assert kept.any(dim=1).all()
     p_star = contact_point_from_scores(candidates, scores, mode, policy.config.contact_topk)
     torch.testing.assert_close(p_star, policy.predict_contact_point(batch))
     moved = not torch.allclose(candidates, batch[OBS_POINT_CLOUD])

@@ -4,7 +4,8 @@ The scripted expert drives each episode (so the frames cover approach, grasp and
 policy visits), and on every `stride`-th frame the policy's p* (through the same observation chain as
 `lerobot-eval`, see `speed.load_policy`) is compared with the ground-truth contact point, the mean of the
 labelled points (section 3.1). Both p* rules are reported: "argmax" (the paper's) and "topk_mean", each on
-the points inference takes p* from (with `contact_votes`, the votes). p* is that of each observation alone:
+the scores and points inference takes p* from (`contact_candidates`: votes, contact prior). p* is that of each
+observation alone:
 the tracker (`contact_tracking`) is left out, as it depends on what the policy did.
 
 Usage:

@@ -205,14 +205,18 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
 
     @torch.no_grad()
     def contact_scores(self, batch: dict[str, Tensor]) -> Tensor:
-        """Per-point contact log-probabilities (B, N) of the PointNet on the door-normalised cloud."""
-        return self.contact_candidates(batch)[0]
+        """Per-point contact log-probabilities (B, N) of the PointNet on the door-normalised cloud (before the
+        contact prior, which `contact_candidates` applies)."""
+        self._eval_mode()
+        normalized = self._normalize(batch[OBS_POINT_CLOUD], self.door_rotation(batch))
+        return self._infer("segmentation", normalized)[0][..., 1].float()
 
     @torch.no_grad()
     def contact_candidates(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
-        """The PointNet's contact log-probabilities (B, N) and the base-frame points (B, N, 3) p* is taken
-        from by `contact_point_from_scores`: the cloud itself, or with `contact_votes` each point moved to its
-        vote along `vote_axes`. So any p* rule can be measured as inference applies it."""
+        """The scores (B, N) and base-frame points (B, N, 3) that `contact_point_from_scores` takes p* from at
+        inference (`_candidates`): the PointNet's, with the points moved to their votes (`contact_votes`) and
+        those far from the training p* left out (`contact_prior_radius`). So any p* rule can be measured as
+        inference applies it."""
         self._eval_mode()
         points = batch[OBS_POINT_CLOUD]
         rotation = self.door_rotation(batch)

@@ -67,7 +67,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             with none within it p* is that place. Centred on its box (`cloud_center`), the labelled p* lies
             within 0.7-2.1 cm of that place on average in every view measured, while a PointNet seeing the
             handle bar end-on (a door turned -30 deg at y > 0) put p* 5-14 cm off on two of four training
-            seeds. None = no prior (the paper); a checkpoint saved before this existed loads with None.
+            seeds. Made for `cloud_center="box"`: about the centroid, p* moves 8-12 cm with the view. None = no
+            prior (the paper); a checkpoint saved before this existed loads with None.
         contact_tracking: Carry p* through occlusions of the handle at inference (`contact_tracking`, an
             addition to the paper): hold the estimate with the most confident points while the door is still,
             move it with the gripper once the gripper has closed on it. With the camera behind the arm (arc

@@ -2,9 +2,9 @@
 
 A PointNet segments the door cloud into contact / non-contact points; the contact point p* and the door
 rotation R (world-to-door, fitted on the door cloud when a chunk is predicted) define the contact frame A_t.
-State and action chunks are expressed in A_t, the cloud is normalised by R about its centre (`cloud_center`) and
-encoded by a DP3 encoder, and an ACT-style CVAE predicts a chunk of k poses in A_t that goes back to the base frame with the
-(R, p*) of the observation it was predicted from.
+State and action chunks are expressed in A_t, the cloud is normalised by R about its centre (`cloud_center`)
+and encoded by a DP3 encoder, and an ACT-style CVAE predicts a chunk of k poses in A_t that goes back to the
+base frame with the (R, p*) of the observation it was predicted from.
 
 The frame transforms live here, not in processor steps: at inference p* comes from this policy's own PointNet,
 and only the policy knows which queued action came from which chunk (the door turns while it opens, so the
@@ -61,7 +61,8 @@ SEGMENTATION_PREFIX = "model.segmentation."
 VOTE_WEIGHT = f"{SEGMENTATION_PREFIX}vote.weight"
 REFERENCE_HEIGHT = "model.reference_door_height"
 REFERENCE_CONTACT = "model.reference_contact_point"
-# Weight of each training batch in the running mean of the door height (as BatchNorm's momentum).
+# Weight of each training batch in the running means of the reference door height and contact point (as
+# BatchNorm's momentum).
 REFERENCE_MOMENTUM = 0.01
 
 
@@ -290,8 +291,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         return self._bfloat16_cache[1]
 
     def _segment(self, points: Tensor, normalized: Tensor, rotation: Tensor) -> tuple[Tensor, Tensor]:
-        """Per-point contact log-probabilities (B, N) and the points p* is estimated from (B, N, 3), base
-        frame: the cloud itself, or with `contact_votes` each point moved to its vote along `vote_axes`."""
+        """The PointNet on `normalized`, then `_candidates`: the scores (B, N) and base-frame points (B, N, 3)
+        p* is estimated from."""
         log_probs, _, votes = self._infer("segmentation", normalized)
         return self._candidates(points, normalized, rotation, log_probs[..., 1].float(), votes)
 

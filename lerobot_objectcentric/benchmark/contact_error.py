@@ -5,8 +5,7 @@ policy visits), and on every `stride`-th frame the policy's p* (through the same
 `lerobot-eval`, see `speed.load_policy`) is compared with the ground-truth contact point, the mean of the
 labelled points (section 3.1). Both p* rules are reported: "argmax" (the paper's) and "topk_mean", each on
 the scores and points inference takes p* from (`contact_candidates`: votes, contact prior). p* is that of each
-observation alone:
-the tracker (`contact_tracking`) is left out, as it depends on what the policy did.
+observation alone: the tracker (`contact_tracking`) is left out, as it depends on what the policy did.
 
 Usage:
     python -m lerobot_objectcentric.benchmark.contact_error --policy_path=CKPT/pretrained_model --episodes=20 \\

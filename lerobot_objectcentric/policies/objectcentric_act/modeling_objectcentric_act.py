@@ -501,8 +501,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         return F.nll_loss(log_probs.reshape(-1, 2), target, weight=weight)
 
     def _encoder_cloud(self, points: Tensor, normalized: Tensor) -> Tensor:
-        """Cloud seen by the DP3 encoder: P' = R (P - centroid), with `scale_invariant_cloud` scaled to the
-        training doors' height (as it is until a training batch has set that height); the raw base-frame
+        """Cloud seen by the DP3 encoder: P' = R (P - c) (`cloud_center`), with `scale_invariant_cloud` scaled to
+        the training doors' height (as it is until a training batch has set that height); the raw base-frame
         cloud in the ablation, so that the base-frame policy still sees where the door is."""
         if not self.config.use_object_frame:
             return points

@@ -4,7 +4,9 @@ LeRobot and huggingface_hub read their environment variables at import time, so 
 any test module imports them.
 """
 
+import atexit
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -13,9 +15,19 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("HF_HUB_DISABLE_TELEMETRY", "1")
-os.environ.setdefault("HF_LEROBOT_HOME", tempfile.mkdtemp(prefix="lerobot_home_"))
+
+
+def _temporary_dir(variable: str, prefix: str) -> None:
+    """Point `variable` at a fresh temporary folder, removed when the process that made it exits (the xdist
+    workers inherit the controller's), unless the caller set it: test runs leave nothing in /tmp."""
+    if variable not in os.environ:
+        os.environ[variable] = path = tempfile.mkdtemp(prefix=prefix)
+        atexit.register(shutil.rmtree, path, ignore_errors=True)
+
+
+_temporary_dir("HF_LEROBOT_HOME", "lerobot_home_")
 # Decimated arm meshes (`gym_door.mesh_lod`) are cached here, not in the user's ~/.cache.
-os.environ.setdefault("GYM_DOOR_CACHE", tempfile.mkdtemp(prefix="gym_door_cache_"))
+_temporary_dir("GYM_DOOR_CACHE", "gym_door_cache_")
 
 # The local Hub server (`tests/hub_server/`) used by the push/pull tests.
 pytest_plugins = ["hub_server.fixtures"]

@@ -288,6 +288,7 @@ def test_time_left_averages_finished_jobs_of_the_same_key():
     assert time_left(pending, done) == "~1m30s left"
     pending.append(Job("train", "t", lambda: False, list, "train/a"))
     assert time_left(pending, done) == "~1m30s left + 1 job(s) of kinds not yet timed"
+    assert time_left(pending[1:], done) == "1 job(s) left, none of a kind timed yet"
 
 
 def _tiny(out: Path, **kwargs) -> BenchmarkConfig:

@@ -254,6 +254,8 @@ def time_left(pending: list[Job], finished: list[Job], slots: int | None = 1) ->
             total += sum(durations) / len(durations)
         else:
             unknown += 1
+    if unknown and len(pending) == unknown:  # nothing timed to go by: no "~0m00s left" while jobs remain
+        return f"{unknown} job(s) left, none of a kind timed yet"
     left = f"~{_format_s(total)} of job time left" if slots is None else f"~{_format_s(total / slots)} left"
     return f"{left} + {unknown} job(s) of kinds not yet timed" if unknown else left
 

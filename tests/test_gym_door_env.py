@@ -1,6 +1,7 @@
 """Tests of the MuJoCo door environment: spaces, determinism, success, placements, knobs, sensing."""
 
 import os
+import warnings
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -217,6 +218,35 @@ def test_a_door_placed_through_the_arm_is_rejected(robot):
         DoorEnv(obs_type="state", robot=robot, door_xy=(0.45, 0.3), door_yaw_deg=-30.0, placement_noise=False)
     # 15 cm further from that corner the door is clear.
     DoorEnv(obs_type="state", robot=robot, door_xy=(0.45, 0.15), door_yaw_deg=-30.0).close()
+
+
+@pytest.mark.parametrize("yaw_deg", [-30.0, 0.0, 30.0])
+def test_camera_faces_handle_on_the_handle_side_of_the_door(yaw_deg):
+    """Checked against the simulated door: its +X axis points out of the handle face (`scene.place_door`)."""
+    env = DoorEnv(obs_type="state", door_xy=(0.55, 0.1), door_yaw_deg=yaw_deg, placement_noise=False)
+    env.reset(seed=0)
+    state = env.privileged_state()
+    env.close()
+    face, handle = state.door_rotation_closed[:, 0], state.handle_pose[:3].astype(np.float64)
+    along_the_door = np.cross([0.0, 0.0, 1.0], face)
+    xy, yaw = np.array([0.55, 0.1]), np.deg2rad(yaw_deg)
+    for lateral in (-1.5, 0.0, 1.5):
+        in_front = handle + 0.3 * face + lateral * along_the_door + [0.0, 0.0, 0.5]
+        behind = handle - 0.3 * face + lateral * along_the_door + [0.0, 0.0, 0.5]
+        assert v.camera_faces_handle(in_front, xy, yaw)
+        assert not v.camera_faces_handle(behind, xy, yaw)
+
+
+def test_a_camera_behind_the_door_is_warned_about():
+    with pytest.warns(
+        UserWarning, match=r"camera_xyz=\(1.3, -0.4, 1.0\) is behind the door at door_xy=\(0.55"
+    ):
+        DoorEnv(obs_type="state", camera_xyz=(1.3, -0.4, 1.0), door_xy=(0.55, 0.0)).close()
+    for variation in (1, 2, 3, 4):  # the default camera sees every variation's handle
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            DoorEnv(obs_type="state", variation=variation).close()
+        assert not [w for w in caught if "behind the door" in str(w.message)]
 
 
 def test_placement_extremes_are_the_nominal_and_the_noise_box_corners():

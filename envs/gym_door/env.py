@@ -1,5 +1,6 @@
 """`DoorEnv`: a Franka Panda or a UR5e opens a hinged door by its handle, observed by one fixed camera."""
 
+import warnings
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -154,6 +155,7 @@ class DoorEnv(gym.Env):
         self._hinge_qpos = self.model.joint(c.HINGE_JOINT).qposadr[0]
         self._door_geoms = np.array([self.model.geom(g).id for g in c.DOOR_GEOMS])
         self._check_door_clears_arm()
+        self._warn_if_camera_behind_door()
         self._camera_id = self.model.camera(c.CAMERA).id
         self._renderer: CameraRenderer | None = None
         self._frame: np.ndarray | None = None
@@ -184,6 +186,23 @@ class DoorEnv(gym.Env):
                     f"overlaps the arm at its home pose by {100 * depth:.1f} cm. Move the door away from the "
                     "robot (larger x, smaller y or a larger yaw)."
                 )
+
+    def _warn_if_camera_behind_door(self) -> None:
+        """Warn when the camera sees the closed door from behind at some placement of the episodes.
+
+        Such a camera is within the knob ranges, and its episodes are valid, but the handle is in none of its
+        clouds or images: a policy that finds the handle has nothing to find (README, Known issues).
+        """
+        for xy, yaw in v.placement_extremes(self.placement, self.placement_noise):
+            if not v.camera_faces_handle(self._camera_xyz, xy, yaw):
+                warnings.warn(
+                    f"camera_xyz={tuple(self._camera_xyz.tolist())} is behind the door at door_xy="
+                    f"{tuple(np.round(xy, 3).tolist())}, door_yaw_deg={np.rad2deg(yaw):.1f}: the handle faces "
+                    "away from it, so the observations do not show the handle. Put the camera on the robot's "
+                    "side of the door.",
+                    stacklevel=3,
+                )
+                return
 
     def _make_observation_space(self) -> spaces.Dict:
         def cloud(n: int) -> spaces.Box:

@@ -132,6 +132,17 @@ def validate_camera(
     return xyz, lookat
 
 
+def camera_faces_handle(camera_xyz: np.ndarray, handle_xy: np.ndarray, yaw: float) -> bool:
+    """Whether the camera is on the handle's side of the closed door, i.e. in front of the bar's vertical plane.
+
+    The handle face looks along (-cos yaw, -sin yaw) in the base frame (towards the robot at yaw 0; `yaw` in
+    rad, as `scene.place_door` turns the door). A camera behind that plane sees the panel's back and none of
+    the handle.
+    """
+    face = np.array([-np.cos(yaw), -np.sin(yaw)])
+    return float(np.dot(np.asarray(camera_xyz, dtype=np.float64)[:2] - np.asarray(handle_xy), face)) > 0.0
+
+
 def sample_placement(nominal: DoorPlacement, rng: np.random.Generator) -> tuple[np.ndarray, float]:
     """Nominal placement plus uniform noise: returns (xy [m] (2,), yaw [rad])."""
     xy = np.asarray(nominal.door_xy) + rng.uniform(-XY_NOISE, XY_NOISE, size=2)

@@ -170,6 +170,23 @@ def normalize_cloud(points: Tensor, rotation: Tensor, center: str) -> Tensor:
     return centred @ rotation.transpose(-1, -2)
 
 
+def to_cloud_frame(x: Tensor, anchor: Tensor, anchor_normalized: Tensor, rotation: Tensor) -> Tensor:
+    """Base-frame points x (B, M, 3) in the frame of a cloud normalised by `normalize_cloud`.
+
+    P' = (P - c) R^T is affine, so x' = a' + (x - a) R^T for any point a of the cloud known in both frames
+    (`anchor`, `anchor_normalized`: (B, 1, 3), or (B, M, 3) one per point of x), whatever the centre c.
+    """
+    return anchor_normalized + (x - anchor) @ rotation.transpose(-1, -2)
+
+
+def from_cloud_frame(
+    x_normalized: Tensor, anchor: Tensor, anchor_normalized: Tensor, rotation: Tensor
+) -> Tensor:
+    """The inverse of `to_cloud_frame`: points of the normalised frame (B, M, 3) in the base frame,
+    x = a + (x' - a') R."""
+    return anchor + (x_normalized - anchor_normalized) @ rotation
+
+
 def door_heights(normalized: Tensor) -> Tensor:
     """Heights (B,) of door clouds aligned by `normalize_cloud`: their extent along the door's Z (the hinge).
 

@@ -14,12 +14,14 @@ from lerobot_objectcentric.geometry import (
     door_heights,
     door_rotation_from_points,
     door_rotations,
+    from_cloud_frame,
     matrix_to_rot6d,
     normalize_cloud,
     pose_from_contact_frame,
     pose_to_contact_frame,
     rot6d_to_matrix,
     scale_to_height,
+    to_cloud_frame,
 )
 from lerobot_objectcentric.pointcloud import resample_points
 
@@ -177,6 +179,23 @@ def test_normalized_cloud_is_that_of_the_door_wherever_it_stands(seed, center):
         cloud_centers(moved, rotation @ motion.transpose(-1, -2), center),
         (cloud_centers(points, rotation, center).unsqueeze(1) @ motion.transpose(-1, -2) + shift).squeeze(1),
     )
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=SEEDS, center=st.sampled_from(CLOUD_CENTERS), anchor=st.integers(0, 39))
+def test_points_move_into_and_out_of_the_cloud_frame(seed, center, anchor):
+    """Any point of the cloud serves as the anchor; the cloud itself maps onto its normalised copy."""
+    generator = torch.Generator().manual_seed(seed)
+    points = torch.randn(2, 40, 3, generator=generator, dtype=torch.float64)
+    rotation = random_rotations(generator, 2)
+    normalized = normalize_cloud(points, rotation, center)
+    a, a_normalized = points[:, anchor : anchor + 1], normalized[:, anchor : anchor + 1]
+    torch.testing.assert_close(to_cloud_frame(points, a, a_normalized, rotation), normalized)
+    torch.testing.assert_close(to_cloud_frame(points, points, normalized, rotation), normalized)
+    x = torch.randn(2, 5, 3, generator=generator, dtype=torch.float64)
+    moved = to_cloud_frame(x, a, a_normalized, rotation)
+    torch.testing.assert_close(from_cloud_frame(moved, a, a_normalized, rotation), x)
+    torch.testing.assert_close(from_cloud_frame(normalized, a, a_normalized, rotation), points)
 
 
 @settings(max_examples=30, deadline=None)

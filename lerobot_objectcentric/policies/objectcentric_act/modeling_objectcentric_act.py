@@ -40,11 +40,13 @@ from lerobot_objectcentric.geometry import (
     cloud_centers,
     door_heights,
     door_rotations,
+    from_cloud_frame,
     height_factors,
     normalize_cloud,
     pose_from_contact_frame,
     pose_to_contact_frame,
     scale_to_height,
+    to_cloud_frame,
 )
 from lerobot_objectcentric.hub.model_card import ObjectCentricModelCardMixin
 from lerobot_objectcentric.hub.safety import VerifiedHubLoadMixin
@@ -306,12 +308,10 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         if self.config.contact_prior_radius is None or prior.isnan().any():
             return scores, voted
         factors = self._size_factors(normalized)[:, None, None]
-        # The candidates in the normalised frame: P' = (P - c) R^T is affine, so C' = P' + (C - P) R^T.
-        aligned = normalized + (voted - points) @ rotation.transpose(-1, -2)
+        aligned = to_cloud_frame(voted, points, normalized, rotation)  # each candidate from its own point
         inside = (aligned * factors - prior).norm(dim=-1) <= self.config.contact_prior_radius
         none = ~inside.any(dim=1, keepdim=True)
-        # The prior's place in the base frame: P = P' R + c, with c = P_0 - P'_0 R.
-        place = points[:, :1] + (prior / factors - normalized[:, :1]) @ rotation
+        place = from_cloud_frame(prior / factors, points[:, :1], normalized[:, :1], rotation)
         return (
             scores.masked_fill(~(inside | none), -torch.inf),
             torch.where(none.unsqueeze(-1), place.expand_as(voted), voted),
@@ -525,9 +525,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         if self.config.scale_invariant_cloud:
             _update_running_mean(self.model.reference_door_height, heights[door].mean())
         if self.config.contact_prior_radius is not None:
-            # p*'s normalised coordinates: P' = (P - c) R^T is affine, so p*' = P'_0 + (p* - P_0) R^T.
-            offset = (contact_point_from_labels(points, labels) - points[:, 0]).unsqueeze(1)
-            aligned = normalized[:, 0] + (offset @ rotation.transpose(-1, -2))[:, 0]
+            labelled = contact_point_from_labels(points, labels).unsqueeze(1)
+            aligned = to_cloud_frame(labelled, points[:, :1], normalized[:, :1], rotation)[:, 0]
             place = aligned * self._size_factors(normalized)[:, None]
             _update_running_mean(self.model.reference_contact_point, place[door].float().mean(dim=0))
 

@@ -399,6 +399,24 @@ def test_tiny_benchmark_writes_results_reuses_finished_work_and_resumes(
     assert checkpoint_step(cfg.train_dir(METHODS["dp3"], 0)) == 3
 
 
+def test_amp_trains_every_method_in_mixed_precision_and_is_refused_without_bfloat16_units(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setattr(benchmark_config, "has_native_bfloat16", lambda device: True)
+    for amp in (False, True):
+        jobs = plan(BenchmarkConfig(output_dir=str(tmp_path), seeds=[0], amp=amp))
+        trainings = [job for job in jobs if job.kind == "train"]
+        assert len(trainings) == 4
+        for job in trainings:
+            assert ("--policy.use_amp=true" in job.command()) == amp, job.name
+        evaluations = [job.command() for job in jobs if job.kind == "eval"]
+        assert evaluations and all(("--policy.use_amp=false" in command) == amp for command in evaluations)
+    monkeypatch.setattr(benchmark_config, "has_native_bfloat16", lambda device: False)
+    with pytest.raises(ValueError, match="amp=true trains in bfloat16, which this CPU has no units for"):
+        BenchmarkConfig(amp=True)
+    assert BenchmarkConfig(preset="paper", amp=True).amp  # CUDA: float16 autocast, not this CPU's units
+
+
 def test_demo_defaults_are_the_readme_main_job_and_stay_overridable(capsys):
     cfg = draccus.parse(DemoConfig, args=[])
     assert (cfg.preset, cfg.policies, cfg.seed_list(), cfg.out) == (

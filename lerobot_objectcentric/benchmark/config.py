@@ -5,8 +5,11 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import torch
+
 from gym_door.robots import ROBOTS
 from lerobot_objectcentric.benchmark.launchers import LAUNCHERS, SlurmConfig
+from lerobot_objectcentric.precision import has_native_bfloat16
 
 
 def _config_dir() -> Path:
@@ -166,6 +169,10 @@ class BenchmarkConfig:
             (`accelerate launch --multi_gpu --num_processes=N lerobot-train ...`).
         slurm: Resources of each Slurm job (`--slurm.partition`, `--slurm.gpus_per_job`,
             `--slurm.cpus_per_job`, `--slurm.time_min`).
+        amp: Train every method with LeRobot's mixed precision (`--policy.use_amp=true`: bfloat16 autocast on
+            a CPU, float16 on CUDA); the evaluations run in float32 (`--policy.use_amp=false`). Refused on a
+            CPU without bfloat16 units (AMX or AVX-512 BF16), which emulates it far slower than float32. On
+            the Intel Xeon (AMX) it trained ACT 1.5x and DP3 1.3x faster (README).
     """
 
     preset: str = "cpu"
@@ -184,6 +191,7 @@ class BenchmarkConfig:
     local_jobs: int | None = None
     train_gpus: int = 1
     slurm: SlurmConfig = field(default_factory=SlurmConfig)
+    amp: bool = False
 
     def __post_init__(self) -> None:
         if self.launcher not in LAUNCHERS:
@@ -201,6 +209,11 @@ class BenchmarkConfig:
             raise ValueError(f"variations must be a non-empty subset of [1, 2, 3, 4], got {self.variations}")
         if self.seeds is not None and not self.seeds:
             raise ValueError("seeds must not be empty")
+        if self.amp and self.device_name() == "cpu" and not has_native_bfloat16(torch.device("cpu")):
+            raise ValueError(
+                "amp=true trains in bfloat16, which this CPU has no units for (AMX or AVX-512 BF16): PyTorch "
+                "would emulate it, many times slower than float32. Leave amp=false here."
+            )
         if TRAIN_ROBOT not in self.eval_robots or not set(self.eval_robots) <= set(ROBOTS):
             raise ValueError(
                 f"eval_robots must be a subset of {sorted(ROBOTS)} that includes {TRAIN_ROBOT!r}, "

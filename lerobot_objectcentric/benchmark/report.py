@@ -162,6 +162,7 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
             "variations": cfg.variations,
             "eval_robots": cfg.eval_robots,
             "device": cfg.device_name(),
+            "amp": cfg.amp,
             "dataset": os.path.relpath(cfg.dataset, cfg.out),
         },
         "methods": {
@@ -321,7 +322,8 @@ def markdown(results: dict) -> str:
         f"Success rate [%] over {settings['eval_episodes']} episodes per variation and seed; mean ± std over "
         f"the training seeds of the last column (of {seeds}). Trained on {settings['num_demos']} demonstrations of "
         f"variation 1. Machine: {m['cpu']} ({m['cpu_count']} cores), GPU {m['gpu']}, device "
-        f"`{settings['device']}`, torch {m['torch']}, LeRobot {m['lerobot']}; {results['created']}.",
+        f"`{settings['device']}`{' (mixed precision)' if settings.get('amp') else ''}, torch {m['torch']}, "
+        f"LeRobot {m['lerobot']}; {results['created']}.",
         success_table(results),
         *[f"Note: {note}" for note in results["notes"]],
         *([f"Not evaluated yet: {'; '.join(missing_summary(results))}."] if results["missing"] else []),

@@ -68,6 +68,7 @@ def _train_args(cfg: BenchmarkConfig, method: Method, seed: int) -> list[str]:
         f"--policy.device={cfg.device_name()}",
         *method.train_args,
         *cfg.settings.train_overrides,
+        *(["--policy.use_amp=true"] if cfg.amp else []),
     ]
 
 
@@ -89,6 +90,9 @@ def _eval_args(cfg: BenchmarkConfig, method: Method, variation: int, robot: str 
         f"--eval.batch_size={settings.eval_batch_size}",
         f"--seed={EVAL_SEED}",
         f"--policy.device={cfg.device_name()}",
+        # An amp checkpoint evaluates in float32: LeRobot 0.6.1's rollout turns a bfloat16 action into numpy,
+        # which cannot hold it (huggingface/lerobot#2956).
+        *(["--policy.use_amp=false"] if cfg.amp else []),
         *method.eval_args,
     ]
 

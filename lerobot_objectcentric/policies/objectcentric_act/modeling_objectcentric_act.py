@@ -58,6 +58,7 @@ from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentri
     POSE_DIM,
     ObjectCentricACTConfig,
 )
+from lerobot_objectcentric.precision import has_native_bfloat16
 
 SEGMENTATION_PREFIX = "model.segmentation."
 VOTE_WEIGHT = f"{SEGMENTATION_PREFIX}vote.weight"
@@ -66,15 +67,6 @@ REFERENCE_CONTACT = "model.reference_contact_point"
 # Weight of each training batch in the running means of the reference door height and contact point (as
 # BatchNorm's momentum).
 REFERENCE_MOMENTUM = 0.01
-
-
-def has_native_bfloat16(device: torch.device) -> bool:
-    """Whether `device` multiplies bfloat16 matrices in hardware (a CPU: AMX or AVX-512 BF16, via oneDNN)."""
-    if device.type == "cpu":
-        return torch.ops.mkldnn._is_mkldnn_bf16_supported()
-    if device.type == "cuda":
-        return torch.cuda.is_bf16_supported()
-    return True
 
 
 class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, PreTrainedPolicy):

@@ -217,6 +217,7 @@ def test_report_only_writes_partial_results_without_running_anything(tmp_path):
     # Grouped for reading: a seed with nothing done is named once, a partial one by what it lacks.
     assert "Not evaluated yet: act seed 2: panda variation 2; dp3 seeds 0, 1, 2." in table
     assert (tmp_path / "success.png").stat().st_size > 0
+    assert results["settings"]["amp"] is False and "(mixed precision)" not in table
 
 
 def test_plan_evaluates_the_panda_trained_checkpoints_on_the_ur5e_without_retraining(tmp_path):
@@ -415,6 +416,13 @@ def test_amp_trains_every_method_in_mixed_precision_and_is_refused_without_bfloa
     with pytest.raises(ValueError, match="amp=true trains in bfloat16, which this CPU has no units for"):
         BenchmarkConfig(amp=True)
     assert BenchmarkConfig(preset="paper", amp=True).amp  # CUDA: float16 autocast, not this CPU's units
+    monkeypatch.setattr(benchmark_config, "has_native_bfloat16", lambda device: True)
+    cfg = BenchmarkConfig(
+        output_dir=str(tmp_path), policies=["act"], variations=[1], report_only=True, amp=True
+    )
+    _fake_eval_info(cfg, "act", 0, 1, 100.0)
+    assert benchmark.run(cfg)["settings"]["amp"] is True
+    assert "device `cpu` (mixed precision)" in (tmp_path / "table.md").read_text()
 
 
 def test_demo_defaults_are_the_readme_main_job_and_stay_overridable(capsys):

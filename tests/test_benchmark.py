@@ -290,6 +290,7 @@ def test_time_left_averages_finished_jobs_of_the_same_key():
     pending.append(Job("train", "t", lambda: False, list, "train/a"))
     assert time_left(pending, done) == "~1m30s left + 1 job(s) of kinds not yet timed"
     assert time_left(pending[1:], done) == "1 job(s) left, none of a kind timed yet"
+    assert time_left([], done) == "no job left"
 
 
 def _tiny(out: Path, **kwargs) -> BenchmarkConfig:
@@ -490,6 +491,18 @@ def test_local_launcher_runs_independent_jobs_side_by_side(tmp_path):
     logged = [json.loads(line) for line in (tmp_path / COMMAND_LOG).read_text().splitlines()]
     assert [r["job"] for r in logged][-1] == "d"
     assert all(datetime.fromisoformat(r["finished"]).tzinfo is not None for r in logged)
+
+
+def test_progress_bar_shows_the_count_and_the_estimate_of_the_same_moment(tmp_path, capsys):
+    # Two jobs of different kinds: after the first, one is left and none of its kind is timed; after
+    # the second, none is left. No frame may show all jobs done beside an estimate of jobs to come.
+    second = Job("train", "b", (tmp_path / "b").exists, _file_job("b", tmp_path).command, "train/b")
+    jobs = [_file_job("a", tmp_path), second]
+    LocalLauncher(max_jobs=1, poll_s=0.05).run(jobs, tmp_path, {})
+    frames = [f for f in capsys.readouterr().err.replace("\r", "\n").splitlines() if " jobs [" in f]
+    assert any("1/2 jobs" in f and "1 job(s) left" in f for f in frames)
+    assert "2/2 jobs" in frames[-1] and "no job left" in frames[-1]
+    assert not any("2/2 jobs" in f and "job(s) left" in f for f in frames)
 
 
 def test_local_launcher_runs_a_job_marked_alone_with_no_other_beside_it(tmp_path):

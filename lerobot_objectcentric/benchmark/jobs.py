@@ -247,6 +247,8 @@ def time_left(pending: list[Job], finished: list[Job], slots: int | None = 1) ->
     for job in finished:
         by_key.setdefault(job.key, []).append(job.duration_s)
         by_key.setdefault(job.kind, []).append(job.duration_s)
+    if not pending:
+        return "no job left"
     total, unknown = 0.0, 0
     for job in pending:
         durations = by_key.get(job.key) or by_key.get(job.kind)

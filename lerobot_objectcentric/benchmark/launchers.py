@@ -130,6 +130,7 @@ def run_when_ready(
                     raise ValueError(f"jobs wait for jobs that are not planned: {missing}")
                 break
             time.sleep(poll_s)
+            newly_done = 0
             for name in [name for name, (_, handle, _, _) in running.items() if handle.done()]:
                 job, handle, command, log_path = running.pop(name)
                 try:
@@ -143,12 +144,15 @@ def run_when_ready(
                 tqdm.write(f"done {job.name} in {job.duration_s:.0f} s")
                 records[name] = ran_record(job, command, log_path, output_dir)
                 finished.append(job)
-                progress.update()
+                newly_done += 1
                 waiting = [j for j in pending if not j.done()] + [j for j, *_ in running.values()]
                 eta = time_left(waiting, finished, max_running)
-            progress.set_description(", ".join(running) or "benchmark")
+            # The count, the jobs' names and the estimate change together: one refresh shows all three.
+            progress.set_description(", ".join(running) or "benchmark", refresh=False)
             newest = [last_progress_line(log_path) for *_, log_path in running.values()]
-            progress.set_postfix_str(" | ".join([eta, *filter(None, newest)]))
+            progress.set_postfix_str(" | ".join([eta, *filter(None, newest)]), refresh=False)
+            progress.update(newly_done)
+            progress.refresh()
     finally:
         progress.close()
     if failures:

@@ -57,6 +57,7 @@ def main() -> None:
         "--contact_votes", action=argparse.BooleanOptionalAction, default=defaults.contact_votes
     )
     parser.add_argument("--occlusion_probability", type=float, default=defaults.occlusion_probability)
+    parser.add_argument("--sparse_cloud_probability", type=float, default=defaults.sparse_cloud_probability)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--steps", type=int, default=None, help="default: the checkpoint's training steps")
     args = parser.parse_args()
@@ -70,6 +71,7 @@ def main() -> None:
     policy = ObjectCentricACTPolicy.from_pretrained(args.checkpoint)
     config = policy.config
     config.contact_votes, config.occlusion_probability = args.contact_votes, args.occlusion_probability
+    config.sparse_cloud_probability = args.sparse_cloud_probability
     config.__post_init__()  # validate the new values
     policy.model.segmentation = PointNetSegmentation(
         widths=tuple(config.pointnet_widths),

@@ -105,3 +105,31 @@ def occlude_spheres(
     own = torch.arange(points.shape[1], device=points.device).expand_as(copies)
     index = torch.where(hidden, copies, own)
     return points.gather(1, index[..., None].expand_as(points)), labels.gather(1, index)
+
+
+def thin_clouds(points: Tensor, labels: Tensor, keep: Tensor) -> tuple[Tensor, Tensor]:
+    """Keeps `keep[b]` distinct points of cloud `b`, drawn at random, and fills the rest with copies of them.
+
+    A training-time augmentation: a camera that sees the door in fewer pixels than the cloud has points gives
+    that cloud, since the env repeats points to fill it (`gym_door.sensing.farthest_point_sample`). Draws use
+    torch's global generator; the points come back in a random order (the PointNet does not see order).
+
+    Args:
+        points: (B, N, 3) clouds [m]. labels: (B, N) per-point labels, carried with their points.
+        keep: (B,) integers in [1, N]: distinct points per cloud (N keeps all of them).
+
+    Returns:
+        (B, N, 3) clouds and (B, N) labels.
+    """
+    if points.ndim != 3 or points.shape[-1] != 3 or labels.shape != points.shape[:2]:
+        raise ValueError(
+            f"points must be (B, N, 3) and labels (B, N), got {tuple(points.shape)} and {tuple(labels.shape)}"
+        )
+    batch, num = points.shape[:2]
+    if keep.shape != (batch,) or keep.dtype.is_floating_point or not ((keep >= 1) & (keep <= num)).all():
+        raise ValueError(f"keep must be ({batch},) integers in [1, {num}], got {keep.tolist()}")
+    order = torch.rand(batch, num, device=points.device).argsort(dim=1)  # a random permutation per cloud
+    slot = torch.arange(num, device=points.device).expand(batch, num)
+    refill = (torch.rand(batch, num, device=points.device) * keep[:, None]).long()  # a kept slot
+    index = order.gather(1, torch.where(slot < keep[:, None], slot, refill))
+    return points.gather(1, index[..., None].expand_as(points)), labels.gather(1, index)

@@ -247,8 +247,9 @@ def test_vote_axes_take_the_votes_only_along_those_door_axes():
     assert (door(votes) - door(points)).abs()[..., [0, 2]].max() > 1e-2  # the votes did move x and z
 
 
-def test_occlusion_is_training_only():
-    policy, preprocessor, _ = make_policy(occlusion_probability=1.0)
+@pytest.mark.parametrize("augmentation", [{"occlusion_probability": 1.0}, {"sparse_cloud_probability": 1.0}])
+def test_cloud_augmentations_are_training_only(augmentation):
+    policy, preprocessor, _ = make_policy(**{"occlusion_probability": 0.0, **augmentation})
     batch = preprocessor(make_batch())
     policy.eval()
     torch.manual_seed(0)
@@ -763,6 +764,8 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"n_action_steps": CHUNK + 1}, "n_action_steps"),
         ({"occlusion_probability": 1.5}, "occlusion_probability"),
         ({"occlusion_radius": (0.08, 0.03)}, "occlusion_radius"),
+        ({"sparse_cloud_probability": -0.1}, "sparse_cloud_probability"),
+        ({"sparse_cloud_min_points": 0}, "sparse_cloud_min_points"),
         ({"vote_radius": -0.1}, "vote_radius"),
         ({"vote_axes": "yy"}, "vote_axes"),
         ({"vote_axes": "w"}, "vote_axes"),

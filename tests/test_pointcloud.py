@@ -6,7 +6,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lerobot_objectcentric.pointcloud import occlude_spheres, resample_points
+from lerobot_objectcentric.pointcloud import occlude_spheres, resample_points, thin_clouds
 
 
 @settings(max_examples=30, deadline=None)
@@ -107,3 +107,32 @@ def test_occlusion_bad_shapes_are_rejected():
         occlude_spheres(points, labels, torch.zeros(2, 3), torch.zeros(3))
     with pytest.raises(ValueError, match="min_visible"):
         occlude_spheres(points, labels, torch.zeros(2, 3), torch.zeros(2), min_visible=0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    num=st.integers(1, 64),
+    keep=st.lists(st.integers(1, 64), min_size=1, max_size=4),
+    seed=st.integers(0, 1000),
+)
+def test_thinned_clouds_keep_that_many_distinct_points_with_their_labels(num, keep, seed):
+    torch.manual_seed(seed)
+    keep = torch.tensor(keep).clamp(max=num)
+    points = torch.rand(len(keep), num, 3)
+    labels = torch.arange(float(num)).expand(len(keep), num)  # a label that names its point
+    thin, thin_labels = thin_clouds(points, labels, keep)
+    assert thin.shape == points.shape and thin_labels.shape == labels.shape
+    torch.testing.assert_close(thin, points.gather(1, thin_labels.long()[..., None].expand(-1, -1, 3)))
+    for b, k in enumerate(keep.tolist()):
+        assert len(thin_labels[b].unique()) == k
+    full = thin_clouds(points, labels, torch.full((len(keep),), num))[1]
+    assert (full.sort(dim=1).values == labels).all()  # keeping all points is a reordering
+
+
+def test_thinning_bad_inputs_are_rejected():
+    points, labels = torch.rand(2, 10, 3), torch.zeros(2, 10)
+    with pytest.raises(ValueError, match="labels"):
+        thin_clouds(points, labels[:, :5], torch.tensor([3, 3]))
+    for keep in (torch.tensor([0, 3]), torch.tensor([3, 11]), torch.tensor([3]), torch.tensor([3.0, 3.0])):
+        with pytest.raises(ValueError, match="keep must be"):
+            thin_clouds(points, labels, keep)

@@ -98,6 +98,11 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             took the camera turned 30 deg over the arm from 75-80% to 85-100% over four seeds (README).
         occlusion_radius: (min, max) sphere radius [m], drawn uniformly.
         occlusion_spread: Largest offset [m] of the sphere's centre from the labelled p*, per axis, drawn uniformly.
+        sparse_cloud_probability: Chance per training sample that the PointNet sees its door cloud thinned to a
+            random number of distinct points, uniform in [`sparse_cloud_min_points`, `num_points`], the rest
+            repeats (`pointcloud.thin_clouds`): the cloud of a camera that sees the door in few pixels (far or
+            high views, where the env fills the cloud by repeats). 0 = off (the paper).
+        sparse_cloud_min_points: Fewest distinct points a thinned cloud keeps.
         pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed
             per-point feature, the last the global feature.
         pointnet_head_widths: PointNet segmentation-head widths before the 2-class output (Qi et al. 2017).
@@ -175,6 +180,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     occlusion_probability: float = 0.5
     occlusion_radius: tuple[float, float] = (0.03, 0.08)
     occlusion_spread: float = 0.06
+    sparse_cloud_probability: float = 0.0
+    sparse_cloud_min_points: int = 256
 
     # PointNet contact segmentation.
     pointnet_widths: tuple[int, ...] = (64, 128, 512, 2048)
@@ -275,6 +282,15 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             )
         if not 0.0 <= self.occlusion_probability <= 1.0:
             raise ValueError(f"`occlusion_probability` must be in [0, 1], got {self.occlusion_probability}.")
+        if not 0.0 <= self.sparse_cloud_probability <= 1.0:
+            raise ValueError(
+                f"`sparse_cloud_probability` must be in [0, 1], got {self.sparse_cloud_probability}."
+            )
+        if not 1 <= self.sparse_cloud_min_points <= self.num_points:
+            raise ValueError(
+                f"`sparse_cloud_min_points` must be in [1, num_points={self.num_points}], got "
+                f"{self.sparse_cloud_min_points}."
+            )
         if len(self.occlusion_radius) != 2 or not 0.0 <= self.occlusion_radius[0] <= self.occlusion_radius[1]:
             raise ValueError(
                 f"`occlusion_radius` must be (min, max) with 0 <= min <= max [m], got {self.occlusion_radius}."

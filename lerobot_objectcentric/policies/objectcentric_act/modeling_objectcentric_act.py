@@ -52,7 +52,7 @@ from lerobot_objectcentric.hub.model_card import ObjectCentricModelCardMixin
 from lerobot_objectcentric.hub.safety import VerifiedHubLoadMixin
 from lerobot_objectcentric.models.dp3_encoder import DP3Encoder
 from lerobot_objectcentric.models.pointnet import PointNetSegmentation, feature_transform_regularizer
-from lerobot_objectcentric.pointcloud import occlude_spheres
+from lerobot_objectcentric.pointcloud import occlude_spheres, thin_clouds
 from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentric_act import (
     DOOR_AXES,
     POSE_DIM,
@@ -409,7 +409,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             rotation: (B, 3, 3) their door rotations. normalized: `self._normalize(points, rotation)`, if known.
         """
         labelled_point = contact_point_from_labels(points, labels)
-        seen, seen_labels = self._occlude(points, labels, labelled_point)
+        seen, seen_labels = self._augment(points, labels, labelled_point)
         if seen is not points or normalized is None:
             normalized = self._normalize(seen, rotation)
         log_probs, feature_transform, votes = self.model.segmentation(normalized)
@@ -462,17 +462,25 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             "width_mse": width.item(),
         }
 
-    def _occlude(self, points: Tensor, labels: Tensor, contact_point: Tensor) -> tuple[Tensor, Tensor]:
-        """The door cloud and labels the PointNet trains on: with `occlusion_probability`, a sphere near p*
-        hidden (`occlude_spheres`)."""
-        if not self.training or self.config.occlusion_probability == 0.0:
+    def _augment(self, points: Tensor, labels: Tensor, contact_point: Tensor) -> tuple[Tensor, Tensor]:
+        """The door cloud and labels the PointNet trains on (in training mode): with `occlusion_probability`, a
+        sphere near p* hidden (`occlude_spheres`); then with `sparse_cloud_probability`, thinned (`thin_clouds`)."""
+        config = self.config
+        if not self.training:
             return points, labels
-        batch_size = points.shape[0]
-        spread = self.config.occlusion_spread * (2 * torch.rand(batch_size, 3, device=points.device) - 1)
-        low, high = self.config.occlusion_radius
-        radii = low + (high - low) * torch.rand(batch_size, device=points.device)
-        applied = torch.rand(batch_size, device=points.device) < self.config.occlusion_probability
-        return occlude_spheres(points, labels, contact_point + spread, radii * applied)
+        batch_size, num_points = points.shape[:2]
+        device = points.device
+        if config.occlusion_probability > 0.0:
+            spread = config.occlusion_spread * (2 * torch.rand(batch_size, 3, device=device) - 1)
+            low, high = config.occlusion_radius
+            radii = low + (high - low) * torch.rand(batch_size, device=device)
+            applied = torch.rand(batch_size, device=device) < config.occlusion_probability
+            points, labels = occlude_spheres(points, labels, contact_point + spread, radii * applied)
+        if config.sparse_cloud_probability > 0.0:
+            keep = torch.randint(config.sparse_cloud_min_points, num_points + 1, (batch_size,), device=device)
+            applied = torch.rand(batch_size, device=device) < config.sparse_cloud_probability
+            points, labels = thin_clouds(points, labels, torch.where(applied, keep, num_points))
+        return points, labels
 
     def _vote_error(self, votes: Tensor, points: Tensor, contact_point: Tensor) -> Tensor:
         """Mean distance [m] between p* and the votes of the points within `vote_radius` of it (any one frame:

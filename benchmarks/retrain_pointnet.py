@@ -1,8 +1,8 @@
 """Retrain only the PointNet of a trained `objectcentric_act` checkpoint, keeping its CVAE.
 
 The PointNet learns from its own loss only (no CVAE gradient reaches it, algorithm 3.1), so a new PointNet
-with other segmentation options (the vote head and the occlusion augmentation: the defaults; the paper's
-PointNet with `--no-contact_votes --occlusion_probability=0`) can be measured on the very CVAE that a
+with other segmentation options (the vote head, the occlusion and the sparse-cloud augmentations: the
+defaults; the paper's PointNet with `--no-contact_votes --occlusion_probability=0 --sparse_cloud_probability=0`) can be measured on the very CVAE that a
 benchmark evaluated, without the training-to-training variance of a full retraining. The optimiser,
 learning-rate schedule, batch size, steps and gradient clipping follow the checkpoint's own training config.
 

@@ -765,7 +765,7 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"occlusion_probability": 1.5}, "occlusion_probability"),
         ({"occlusion_radius": (0.08, 0.03)}, "occlusion_radius"),
         ({"sparse_cloud_probability": -0.1}, "sparse_cloud_probability"),
-        ({"sparse_cloud_min_points": 0}, "sparse_cloud_min_points"),
+        ({"sparse_cloud_min_fraction": 0.0}, "sparse_cloud_min_fraction"),
         ({"vote_radius": -0.1}, "vote_radius"),
         ({"vote_axes": "yy"}, "vote_axes"),
         ({"vote_axes": "w"}, "vote_axes"),

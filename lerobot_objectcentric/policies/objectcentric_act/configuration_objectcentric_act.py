@@ -99,10 +99,11 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         occlusion_radius: (min, max) sphere radius [m], drawn uniformly.
         occlusion_spread: Largest offset [m] of the sphere's centre from the labelled p*, per axis, drawn uniformly.
         sparse_cloud_probability: Chance per training sample that the PointNet sees its door cloud thinned to a
-            random number of distinct points, uniform in [`sparse_cloud_min_points`, `num_points`], the rest
+            random number of distinct points, uniform in [`sparse_cloud_min_fraction` x N, N], the rest
             repeats (`pointcloud.thin_clouds`): the cloud of a camera that sees the door in few pixels (far or
-            high views, where the env fills the cloud by repeats). 0 = off (the paper).
-        sparse_cloud_min_points: Fewest distinct points a thinned cloud keeps.
+            high views, where the env fills the cloud by repeats). 0 = off (the paper); 0.5 took two trainings
+            from 91.7 / 89.1% to 96.3 / 94.8% over 27 settings, the camera over the arm to 100 (README).
+        sparse_cloud_min_fraction: Smallest share of its N points a thinned cloud keeps distinct.
         pointnet_widths: PointNet trunk widths (paper 64-128-512-2048); the first is the feature-transformed
             per-point feature, the last the global feature.
         pointnet_head_widths: PointNet segmentation-head widths before the 2-class output (Qi et al. 2017).
@@ -180,8 +181,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     occlusion_probability: float = 0.5
     occlusion_radius: tuple[float, float] = (0.03, 0.08)
     occlusion_spread: float = 0.06
-    sparse_cloud_probability: float = 0.0
-    sparse_cloud_min_points: int = 256
+    sparse_cloud_probability: float = 0.5
+    sparse_cloud_min_fraction: float = 0.25
 
     # PointNet contact segmentation.
     pointnet_widths: tuple[int, ...] = (64, 128, 512, 2048)
@@ -286,10 +287,9 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             raise ValueError(
                 f"`sparse_cloud_probability` must be in [0, 1], got {self.sparse_cloud_probability}."
             )
-        if not 1 <= self.sparse_cloud_min_points <= self.num_points:
+        if not 0.0 < self.sparse_cloud_min_fraction <= 1.0:
             raise ValueError(
-                f"`sparse_cloud_min_points` must be in [1, num_points={self.num_points}], got "
-                f"{self.sparse_cloud_min_points}."
+                f"`sparse_cloud_min_fraction` must be in (0, 1], got {self.sparse_cloud_min_fraction}."
             )
         if len(self.occlusion_radius) != 2 or not 0.0 <= self.occlusion_radius[0] <= self.occlusion_radius[1]:
             raise ValueError(

@@ -13,6 +13,7 @@ current frame would be the wrong one for older actions).
 
 import json
 import logging
+import math
 from collections import deque
 from itertools import chain
 from pathlib import Path
@@ -477,7 +478,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             applied = torch.rand(batch_size, device=device) < config.occlusion_probability
             points, labels = occlude_spheres(points, labels, contact_point + spread, radii * applied)
         if config.sparse_cloud_probability > 0.0:
-            keep = torch.randint(config.sparse_cloud_min_points, num_points + 1, (batch_size,), device=device)
+            fewest = max(1, math.ceil(config.sparse_cloud_min_fraction * num_points))
+            keep = torch.randint(fewest, num_points + 1, (batch_size,), device=device)
             applied = torch.rand(batch_size, device=device) < config.sparse_cloud_probability
             points, labels = thin_clouds(points, labels, torch.where(applied, keep, num_points))
         return points, labels

@@ -121,11 +121,12 @@ METHODS = {
             "objectcentric_act_base_frame",
             "Ours, base frame (ablation)",
             "objectcentric_act",
-            # Without the frame p* is unused, so its PointNet keeps the paper's (no votes, no occlusion).
+            # Without the frame p* is unused, so its PointNet keeps the paper's (no votes, no augmentation).
             train_args=(
                 "--policy.use_object_frame=false",
                 "--policy.contact_votes=false",
                 "--policy.occlusion_probability=0",
+                "--policy.sparse_cloud_probability=0",
             ),
         ),
         Method(

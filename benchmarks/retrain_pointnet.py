@@ -2,9 +2,10 @@
 
 The PointNet learns from its own loss only (no CVAE gradient reaches it, algorithm 3.1), so a new PointNet
 with other segmentation options (the vote head, the occlusion and the sparse-cloud augmentations: the
-defaults; the paper's PointNet with `--no-contact_votes --occlusion_probability=0 --sparse_cloud_probability=0`) can be measured on the very CVAE that a
-benchmark evaluated, without the training-to-training variance of a full retraining. The optimiser,
-learning-rate schedule, batch size, steps and gradient clipping follow the checkpoint's own training config.
+defaults; the paper's PointNet with `--no-contact_votes --occlusion_probability=0
+--sparse_cloud_probability=0`) can be measured on the very CVAE that a benchmark evaluated, without the
+training-to-training variance of a full retraining. The optimiser, learning-rate schedule, batch size, steps
+and gradient clipping follow the checkpoint's own training config.
 
     python benchmarks/retrain_pointnet.py --checkpoint=<.../pretrained_model> --dataset_root=<dataset> \
         --output_dir=<new pretrained_model> --seed=0

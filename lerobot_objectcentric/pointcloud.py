@@ -104,7 +104,7 @@ def occlude_spheres(
     copies = torch.multinomial(visible, points.shape[1], replacement=True)  # (B, N) visible indices
     own = torch.arange(points.shape[1], device=points.device).expand_as(copies)
     index = torch.where(hidden, copies, own)
-    return points.gather(1, index[..., None].expand_as(points)), labels.gather(1, index)
+    return _take(points, labels, index)
 
 
 def thin_clouds(points: Tensor, labels: Tensor, keep: Tensor) -> tuple[Tensor, Tensor]:
@@ -132,4 +132,9 @@ def thin_clouds(points: Tensor, labels: Tensor, keep: Tensor) -> tuple[Tensor, T
     slot = torch.arange(num, device=points.device).expand(batch, num)
     refill = (torch.rand(batch, num, device=points.device) * keep[:, None]).long()  # a kept slot
     index = order.gather(1, torch.where(slot < keep[:, None], slot, refill))
+    return _take(points, labels, index)
+
+
+def _take(points: Tensor, labels: Tensor, index: Tensor) -> tuple[Tensor, Tensor]:
+    """The points (B, N, 3) and their labels (B, N) at `index` (B, N) of each cloud."""
     return points.gather(1, index[..., None].expand_as(points)), labels.gather(1, index)

@@ -187,30 +187,63 @@ def from_cloud_frame(
     return anchor + (x_normalized - anchor_normalized) @ rotation
 
 
-def door_heights(normalized: Tensor) -> Tensor:
-    """Heights (B,) of door clouds aligned by `normalize_cloud`: their extent along the door's Z (the hinge).
+def door_extents(normalized: Tensor) -> Tensor:
+    """Extents (B, 3) [m] of door clouds aligned by `normalize_cloud` along the door's X, Y (width) and Z
+    (height, along the hinge) axes.
 
-    The whole height of a panel stays in view while the handle, the arm or the opening hide parts of its
-    width, so of the door's extents this one measures its size (in policy rollouts at four placements, with the
-    default and a side camera: 0.783-0.800 m on every frame at `door_scale=1`, 0.947-0.960 m at 1.2).
+    In the training views the whole panel is in view, and its extents do not change as the handle and the arm
+    hide parts of it (expert episodes at four placements, with the default and a side camera: 0.789-0.800 m at
+    `door_scale=1`, 0.960 m at 1.2; the width 0.453-0.455 m). A camera close to the door or looking past it cuts
+    the panel off at the image's edge (`height_factors`, `cut_extents`).
     """
     if normalized.ndim != 3 or normalized.shape[-1] != 3:
         raise ValueError(f"normalized must be (B, N, 3), got {tuple(normalized.shape)}")
-    return normalized[..., 2].amax(dim=1) - normalized[..., 2].amin(dim=1)
+    return normalized.amax(dim=1) - normalized.amin(dim=1)
 
 
-def height_factors(normalized: Tensor, height: Tensor | float) -> Tensor:
-    """Factors (B,) that bring aligned door clouds to `height` [m]; 1 for clouds flatter than `MIN_DOOR_HEIGHT`
-    (no door in view)."""
-    heights = door_heights(normalized)
-    target = torch.as_tensor(height, dtype=heights.dtype, device=heights.device)
-    return torch.where(heights > MIN_DOOR_HEIGHT, target / heights.clamp_min(MIN_DOOR_HEIGHT), 1.0)
+def door_heights(normalized: Tensor) -> Tensor:
+    """Heights (B,) of aligned door clouds: their extent along the hinge (`door_extents`)."""
+    return door_extents(normalized)[:, 2]
 
 
-def scale_to_height(normalized: Tensor, height: Tensor | float) -> Tensor:
-    """Scales aligned door clouds (B, N, 3) about their centre (the origin) to `height` [m]; clouds flatter than
-    `MIN_DOOR_HEIGHT` (no door in view) are returned unchanged."""
-    return normalized * height_factors(normalized, height)[:, None, None]
+def height_factors(normalized: Tensor, height: Tensor | float, width: Tensor | float | None = None) -> Tensor:
+    """Factors (B,) that bring aligned door clouds to the training doors' size: to `height` [m], or with `width`
+    [m] the smaller of height / h and width / w; 1 for clouds flatter than `MIN_DOOR_HEIGHT` (no door in view).
+
+    A door is scaled as a whole, and the image's edge, the arm and the handle only ever shorten its extents, so
+    the extent cut least measures its size: a camera close to the door or looking past it cuts the panel's top
+    or side off, and from the height alone a door of 0.67 m seen of a 0.8 m one read as 1.2x too small.
+    """
+    extents = door_extents(normalized)
+    heights = extents[:, 2]
+    factors = _like(height, heights) / heights.clamp_min(MIN_DOOR_HEIGHT)
+    if width is not None:
+        factors = torch.minimum(factors, _like(width, heights) / extents[:, 1].clamp_min(MIN_DOOR_HEIGHT))
+    return torch.where(heights > MIN_DOOR_HEIGHT, factors, 1.0)
+
+
+def cut_extents(normalized: Tensor, factors: Tensor, height: Tensor | float, width: Tensor | float) -> Tensor:
+    """Half of what aligned door clouds (B, N, 3), scaled by `factors` (B,) (`height_factors`), lack of the
+    training doors' width and height: (B, 3) [m], (0, (width - w) / 2, (height - h) / 2), at least 0.
+
+    A cloud cut by the image's edge has its box centre moved by up to this much along each axis, towards the
+    end in view; which end was cut the cloud does not say.
+    """
+    extents = door_extents(normalized) * factors[:, None]
+    whole = torch.stack([_like(v, extents) for v in (0.0, width, height)])
+    return ((whole - extents) / 2).clamp_min(0.0)
+
+
+def scale_to_height(
+    normalized: Tensor, height: Tensor | float, width: Tensor | float | None = None
+) -> Tensor:
+    """Scales aligned door clouds (B, N, 3) about their centre (the origin) to the training doors' size
+    (`height_factors`); clouds flatter than `MIN_DOOR_HEIGHT` (no door in view) are returned unchanged."""
+    return normalized * height_factors(normalized, height, width)[:, None, None]
+
+
+def _like(value: Tensor | float, tensor: Tensor) -> Tensor:
+    return torch.as_tensor(value, dtype=tensor.dtype, device=tensor.device)
 
 
 def _validate_door_cloud(points: np.ndarray) -> np.ndarray:

@@ -11,10 +11,12 @@ from lerobot_objectcentric.geometry import (
     CLOUD_CENTERS,
     MIN_DOOR_HEIGHT,
     cloud_centers,
+    cut_extents,
     door_heights,
     door_rotation_from_points,
     door_rotations,
     from_cloud_frame,
+    height_factors,
     matrix_to_rot6d,
     normalize_cloud,
     pose_from_contact_frame,
@@ -240,6 +242,59 @@ def test_scale_to_height_leaves_a_flat_or_empty_cloud_alone():
     torch.testing.assert_close(scale_to_height(empty, 0.8), empty, rtol=0, atol=0)
     with pytest.raises(ValueError, match="normalized must be"):
         door_heights(flat[0])
+
+
+def box_door(scale: float, generator: torch.Generator, num_points: int = 400) -> torch.Tensor:
+    """A door panel (1, N, 3) of 0.02 x 0.455 x 0.8 m times `scale` about the origin, aligned with the door axes,
+    its eight corners included (so its extents are exact)."""
+    size = torch.tensor([0.02, 0.455, 0.8], dtype=torch.float64) * scale
+    corners = torch.tensor([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+    inside = torch.rand(num_points - 8, 3, generator=generator, dtype=torch.float64) - 0.5
+    return (torch.cat([corners.double(), inside]) * size)[None]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=SEEDS,
+    scale=st.floats(0.5, 2.0),
+    cut=st.floats(0.0, 0.6),
+    axis=st.sampled_from([1, 2]),
+    top=st.booleans(),
+)
+def test_a_door_cut_at_the_image_edge_keeps_its_size_and_its_centre_within_the_cut(
+    seed, scale, cut, axis, top
+):
+    """A door cut along one axis (its top or bottom, or one side, outside the image) is sized by the other
+    extent: the factors bring it to the training size exactly, and its own centre (the origin) lies within
+    `cut_extents` of the cut cloud's box centre along every axis; a whole door has nothing cut."""
+    door = box_door(scale, torch.Generator().manual_seed(seed))
+    height, width = 0.8, 0.455
+    whole = height_factors(door, height, width)
+    torch.testing.assert_close(whole, torch.tensor([1 / scale], dtype=torch.float64))
+    torch.testing.assert_close(
+        cut_extents(door, whole, height, width), torch.zeros(1, 3, dtype=torch.float64)
+    )
+    extent = door[0, :, axis].amax() - door[0, :, axis].amin()
+    sign = 1.0 if top else -1.0
+    kept = door[:, sign * door[0, :, axis] <= extent / 2 - cut * extent]
+    middle = (kept.amax(dim=1) + kept.amin(dim=1)) / 2
+    factors = height_factors(kept - middle, height, width)
+    torch.testing.assert_close(factors, whole)
+    missing = cut_extents(kept - middle, factors, height, width)
+    expected = torch.zeros(1, 3, dtype=torch.float64)
+    expected[0, axis] = (extent - (kept[0, :, axis].amax() - kept[0, :, axis].amin())) * factors[0] / 2
+    torch.testing.assert_close(missing, expected)
+    assert ((middle.abs() * factors) <= missing + 1e-9).all()  # the door's centre within the cut of the box's
+
+
+def test_height_factors_without_a_width_are_those_of_the_height_alone():
+    door = box_door(1.0, torch.Generator().manual_seed(0))
+    cut = door[:, door[0, :, 2] <= 0.2]
+    assert door_heights(cut) < 0.61
+    torch.testing.assert_close(height_factors(cut, 0.8), 0.8 / door_heights(cut))
+    torch.testing.assert_close(height_factors(cut, 0.8, 0.455), torch.tensor([1.0], dtype=torch.float64))
+    flat = torch.zeros(1, 30, 3)
+    torch.testing.assert_close(height_factors(flat, 0.8, 0.455), torch.ones(1))
 
 
 # --- door frame --------------------------------------------------------------------------------------

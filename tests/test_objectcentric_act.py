@@ -10,13 +10,15 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.processor import PolicyProcessorPipeline
 from lerobot.processor.converters import policy_action_to_transition, transition_to_policy_action
 from lerobot.utils.constants import ACTION, OBS_STATE
+from safetensors.torch import load_file, save_file
 
 import lerobot_objectcentric  # noqa: F401  (registers the policy and the processor steps)
 from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
 from lerobot_objectcentric.geometry import (
     cloud_centers,
-    door_heights,
+    cut_extents,
     door_rotations,
+    height_factors,
     matrix_to_rot6d,
     normalize_cloud,
     rot6d_to_matrix,
@@ -506,19 +508,28 @@ def test_reference_door_height_is_the_running_mean_of_training_batches():
     assert policy.model.reference_door_height.isnan()  # unknown before training
     first, second = preprocessor(make_batch(seed=0)), preprocessor(make_batch(seed=1))
 
-    def mean_height(batch):
+    assert policy.model.reference_door_width.isnan()
+
+    def mean_extent(batch, axis):
         points = batch[OBS_POINT_CLOUD]
-        return door_heights(normalize_cloud(points, door_rotations(points), "box"))
+        normalized = normalize_cloud(points, door_rotations(points), "box")
+        return (normalized[..., axis].amax(dim=1) - normalized[..., axis].amin(dim=1)).mean()
 
     policy.train()
     policy.forward(first)
-    torch.testing.assert_close(policy.model.reference_door_height, mean_height(first).mean())
+    torch.testing.assert_close(policy.model.reference_door_height, mean_extent(first, 2))
+    torch.testing.assert_close(policy.model.reference_door_width, mean_extent(first, 1))
     policy.forward(second)
-    expected = mean_height(first).mean().lerp(mean_height(second).mean(), modeling.REFERENCE_MOMENTUM)
-    torch.testing.assert_close(policy.model.reference_door_height, expected)
+    height, width = (
+        mean_extent(first, axis).lerp(mean_extent(second, axis), modeling.REFERENCE_MOMENTUM)
+        for axis in (2, 1)
+    )
+    torch.testing.assert_close(policy.model.reference_door_height, height)
+    torch.testing.assert_close(policy.model.reference_door_width, width)
     scene = observation(door_scene(torch.Generator(), 0.0, torch.zeros(3)))
     policy.predict_action_chunk(preprocessor(scaled_door(scene, 2.0)))
-    torch.testing.assert_close(policy.model.reference_door_height, expected)  # inference leaves it alone
+    torch.testing.assert_close(policy.model.reference_door_height, height)  # inference leaves them alone
+    torch.testing.assert_close(policy.model.reference_door_width, width)
 
 
 def test_reference_contact_point_is_the_running_mean_of_training_batches():
@@ -527,23 +538,21 @@ def test_reference_contact_point_is_the_running_mean_of_training_batches():
     assert policy.model.reference_contact_point.isnan().all()
     first, second = preprocessor(make_batch(seed=0)), preprocessor(make_batch(seed=1))
 
-    def mean_place(batch, height):
+    def mean_place(batch, model):
         points = batch[OBS_POINT_CLOUD]
         rotation = door_rotations(points)
         labelled = contact_point_from_labels(points, batch[OBS_CONTACT_LABEL])
         aligned = ((labelled - cloud_centers(points, rotation, "box")).unsqueeze(1) @ rotation.mT).squeeze(1)
-        return (aligned * height / door_heights(normalize_cloud(points, rotation, "box"))[:, None]).mean(
-            dim=0
-        )
+        normalized = normalize_cloud(points, rotation, "box")
+        factors = height_factors(normalized, model.reference_door_height, model.reference_door_width)
+        return (aligned * factors[:, None]).mean(dim=0)
 
     policy.train()
     policy.forward(first)
-    expected = mean_place(first, policy.model.reference_door_height)
+    expected = mean_place(first, policy.model)
     torch.testing.assert_close(policy.model.reference_contact_point, expected)
     policy.forward(second)
-    expected = expected.lerp(
-        mean_place(second, policy.model.reference_door_height), modeling.REFERENCE_MOMENTUM
-    )
+    expected = expected.lerp(mean_place(second, policy.model), modeling.REFERENCE_MOMENTUM)
     torch.testing.assert_close(policy.model.reference_contact_point, expected)
     # Along the panel, the synthetic grasp point (along X the box's middle lies between the panel and the bar).
     assert (expected[1:] - HANDLE_GRASP[1:]).norm() < 0.03
@@ -567,7 +576,12 @@ def test_contact_prior_leaves_out_confident_points_far_from_the_training_contact
     points = batch[OBS_POINT_CLOUD]
     rotation = policy.door_rotation(batch)
     normalized = policy._normalize(points, rotation)
-    factors = policy.model.reference_door_height / door_heights(normalized)
+    factors = height_factors(
+        normalized, policy.model.reference_door_height, policy.model.reference_door_width
+    )
+    cut = cut_extents(
+        normalized, factors, policy.model.reference_door_height, policy.model.reference_door_width
+    )
     if radius is None:  # no reference kept: the batch's own labelled p*
         labelled = contact_point_from_labels(points, batch[OBS_CONTACT_LABEL])
         place = ((labelled - cloud_centers(points, rotation, "box")).unsqueeze(1) @ rotation.mT) * factors[
@@ -575,7 +589,8 @@ def test_contact_prior_leaves_out_confident_points_far_from_the_training_contact
         ]
     else:
         place = policy.model.reference_contact_point
-    distance = (normalized * factors[:, None, None] - place).norm(dim=-1)
+    # Along each axis the place is known to within what the cloud lacks of a whole door (`cut_extents`).
+    distance = ((normalized * factors[:, None, None] - place).abs() - cut[:, None]).clamp_min(0).norm(dim=-1)
     far = distance.argmax(dim=1)
     scores = torch.full(points.shape[:2], -5.0).scatter(1, far[:, None], -0.01)
     scores = scores - 0.1 * distance  # among the others, the nearest is the most confident
@@ -595,11 +610,40 @@ def test_contact_prior_gives_its_place_when_no_candidate_is_near_it():
     scores, candidates = policy._candidates(points, normalized, rotation, torch.zeros(points.shape[:2]), None)
     torch.testing.assert_close(candidates, candidates[:, :1].expand_as(candidates))  # one place per cloud
     place = (candidates[:, 0] - cloud_centers(points, rotation, "box")).unsqueeze(1) @ rotation.mT
-    factors = policy.model.reference_door_height / door_heights(normalized)
+    factors = height_factors(
+        normalized, policy.model.reference_door_height, policy.model.reference_door_width
+    )
     torch.testing.assert_close(
         place.squeeze(1) * factors[:, None], torch.tensor([[1.0, 0.0, 0.0]]).expand(4, 3)
     )
     assert torch.isfinite(scores).all()
+
+
+def door_cut_at_the_top(cut: float) -> dict[str, torch.Tensor]:
+    """A batch of one door whose panel's top `cut` [m] lies outside the image (a camera close to the door):
+    the points above it dropped and the cloud refilled with repeats of the rest, as the env fills it."""
+    scene = door_scene(torch.Generator().manual_seed(7), 0.0, torch.tensor([0.6, 0.0, 0.5]))
+    keep = torch.nonzero(scene[OBS_POINT_CLOUD][:, 2] <= 0.5 + 0.4 - cut).squeeze(1)
+    keep = keep[torch.arange(NUM_POINTS) % len(keep)]
+    return {key: scene[key][keep][None] for key in (OBS_POINT_CLOUD, OBS_CONTACT_LABEL)}
+
+
+@pytest.mark.parametrize("with_width", [True, False])
+def test_contact_prior_keeps_the_handle_of_a_door_cut_at_the_image_edge(with_width):
+    """Cut 0.2 m at the top, the cloud's box centre lies 0.1 m below the door's, and its height reads the door
+    as 1.33x too small; sized by its width and with the cut allowed for, the handle stays a candidate. Sized
+    by its height alone (a checkpoint saved before the reference width), the prior left the handle out."""
+    policy, _ = trained_prior_policy()
+    if not with_width:
+        policy.model.reference_door_width = None
+    batch = door_cut_at_the_top(0.2)
+    points, labels = batch[OBS_POINT_CLOUD], batch[OBS_CONTACT_LABEL]
+    rotation = door_rotations(points)
+    normalized = policy._normalize(points, rotation)
+    scores, candidates = policy._candidates(points, normalized, rotation, labels - 5.0, None)
+    p_star = contact_point_from_scores(candidates, scores, "topk_mean", 8)
+    error = (p_star - contact_point_from_labels(points, labels)).norm().item()
+    assert (error < 0.01) if with_width else (error > 0.05)
 
 
 def test_checkpoint_saved_before_the_contact_prior_loads_without_it(tmp_path):
@@ -608,6 +652,20 @@ def test_checkpoint_saved_before_the_contact_prior_loads_without_it(tmp_path):
     assert loaded.config.contact_prior_radius is None and loaded.model.reference_contact_point is None
     batch = preprocessor(make_batch())
     torch.testing.assert_close(loaded.predict_contact_point(batch), policy.predict_contact_point(batch))
+
+
+def test_checkpoint_saved_before_the_reference_width_sizes_doors_by_height(tmp_path):
+    policy, batch = trained_prior_policy()
+    policy.save_pretrained(tmp_path)
+    weights = load_file(tmp_path / "model.safetensors")
+    del weights[modeling.REFERENCE_WIDTH]
+    save_file(weights, tmp_path / "model.safetensors")
+    loaded = ObjectCentricACTPolicy.from_pretrained(tmp_path)
+    assert loaded.model.reference_door_width is None
+    policy.model.reference_door_width = None
+    cut = door_cut_at_the_top(0.2)
+    for sample in (batch, cut | {OBS_STATE: batch[OBS_STATE][:1]}):
+        torch.testing.assert_close(loaded.predict_contact_point(sample), policy.predict_contact_point(sample))
 
 
 def scaled_door(scene: dict[str, torch.Tensor], scale: float) -> dict[str, torch.Tensor]:

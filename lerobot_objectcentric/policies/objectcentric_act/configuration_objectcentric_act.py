@@ -46,8 +46,9 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             on the door: seen turned away (yaw -30 at y > 0) or from the side, the handle lay 8-12 cm lower
             relative to it than in training, and the PointNet of two of four training seeds put p* 5-14 cm
             off there. A checkpoint whose saved config has no `cloud_center` loads with "centroid".
-        scale_invariant_cloud: Scale the cloud the DP3 encoder sees to the height of the training doors (an
-            addition to the paper; `model.reference_door_height`, a running mean over the training batches).
+        scale_invariant_cloud: Scale the cloud the DP3 encoder sees to the size of the training doors (an
+            addition to the paper; `model.reference_door_height` and `model.reference_door_width`, running means
+            over the training batches; a door cut off by the image's edge is sized by the extent cut least).
             The CVAE reads how far the door has opened off the shape of that cloud, and trained on one door
             size it read a larger door as further open: it stopped pulling at 35-36 deg at `door_scale=1.2`
             against 44-45 at 1.0 (the expert stops at 45). State, actions and the PointNet stay in metres. A

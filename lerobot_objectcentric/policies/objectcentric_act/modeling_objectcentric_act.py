@@ -39,7 +39,8 @@ from lerobot_objectcentric.contact_tracking import ContactTrack, confident_mean,
 from lerobot_objectcentric.geometry import (
     MIN_DOOR_HEIGHT,
     cloud_centers,
-    door_heights,
+    cut_extents,
+    door_extents,
     door_rotations,
     from_cloud_frame,
     height_factors,
@@ -64,8 +65,9 @@ from lerobot_objectcentric.precision import has_native_bfloat16
 SEGMENTATION_PREFIX = "model.segmentation."
 VOTE_WEIGHT = f"{SEGMENTATION_PREFIX}vote.weight"
 REFERENCE_HEIGHT = "model.reference_door_height"
+REFERENCE_WIDTH = "model.reference_door_width"
 REFERENCE_CONTACT = "model.reference_contact_point"
-# Weight of each training batch in the running means of the reference door height and contact point (as
+# Weight of each training batch in the running means of the reference door size and contact point (as
 # BatchNorm's momentum).
 REFERENCE_MOMENTUM = 0.01
 
@@ -101,7 +103,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         config, so the new default, True, applies) has no vote weights and loads as what it was trained as,
         the paper's PointNet, instead of with a randomly initialised vote head. Likewise one saved before
         `scale_invariant_cloud` has no reference door height and loads with its encoder cloud in metres, one
-        saved before `contact_prior_radius` has no reference contact point and loads without the prior, and
+        saved before the reference door width sizes its doors by their height alone, one saved before
+        `contact_prior_radius` has no reference contact point and loads without the prior, and
         one whose saved config (beside the weights, locally and in the Hub cache) has no `cloud_center` was
         trained on clouds centred on their centroid and loads with that."""
         with safe_open(model_file, framework="pt") as weights:
@@ -126,7 +129,12 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
                 "scale_invariant_cloud=False."
             )
             model.config.scale_invariant_cloud = False
-            model.model.reference_door_height = None
+            model.model.reference_door_height = model.model.reference_door_width = None
+        if model.model.reference_door_width is not None and REFERENCE_WIDTH not in keys:
+            logging.info(
+                "The checkpoint has no reference door width (saved before it existed): doors sized by their height."
+            )
+            model.model.reference_door_width = None
         if model.config.contact_prior_radius is not None and REFERENCE_CONTACT not in keys:
             logging.info(
                 "The checkpoint has no reference contact point (saved before it existed): contact_prior_radius=None."
@@ -300,23 +308,35 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         prior = self.model.reference_contact_point
         if self.config.contact_prior_radius is None or prior.isnan().any():
             return scores, voted
-        factors = self._size_factors(normalized)[:, None, None]
+        factors = self._size_factors(normalized)
         aligned = to_cloud_frame(voted, points, normalized, rotation)  # each candidate from its own point
-        inside = (aligned * factors - prior).norm(dim=-1) <= self.config.contact_prior_radius
+        # A door cut by the image's edge moves its box centre, and the prior's place with it, by up to
+        # `cut_extents` along each axis; a candidate that far off the place along it still counts.
+        cut = self._cut_extents(normalized, factors)[:, None]
+        offset = (aligned * factors[:, None, None] - prior).abs() - cut
+        inside = offset.clamp_min(0.0).norm(dim=-1) <= self.config.contact_prior_radius
         none = ~inside.any(dim=1, keepdim=True)
-        place = from_cloud_frame(prior / factors, points[:, :1], normalized[:, :1], rotation)
+        place = from_cloud_frame(prior / factors[:, None, None], points[:, :1], normalized[:, :1], rotation)
         return (
             scores.masked_fill(~(inside | none), -torch.inf),
             torch.where(none.unsqueeze(-1), place.expand_as(voted), voted),
         )
 
     def _size_factors(self, normalized: Tensor) -> Tensor:
-        """Factors (B,) from these door clouds to the training doors' size (`scale_invariant_cloud`); 1 without
-        it, and before a training batch has set that size."""
+        """Factors (B,) from these door clouds to the training doors' size (`scale_invariant_cloud`,
+        `geometry.height_factors`); 1 without it, and before a training batch has set that size."""
         reference = self.model.reference_door_height if self.config.scale_invariant_cloud else None
         if reference is None or reference.isnan():
             return normalized.new_ones(normalized.shape[0])
-        return height_factors(normalized, reference)
+        return height_factors(normalized, reference, self.model.reference_door_width)
+
+    def _cut_extents(self, normalized: Tensor, factors: Tensor) -> Tensor:
+        """Half of what the scaled door clouds lack of the training doors' width and height (B, 3)
+        (`geometry.cut_extents`); 0 without a reference size."""
+        height, width = self.model.reference_door_height, self.model.reference_door_width
+        if not self.config.scale_invariant_cloud or width is None or height.isnan():
+            return normalized.new_zeros(normalized.shape[0], 3)
+        return cut_extents(normalized, factors, height, width)
 
     def _voted_points(
         self, points: Tensor, normalized: Tensor, votes: Tensor | None, rotation: Tensor
@@ -511,21 +531,25 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         if not self.config.scale_invariant_cloud:
             return normalized
         reference = self.model.reference_door_height
-        return normalized if reference.isnan() else scale_to_height(normalized, reference)
+        if reference.isnan():
+            return normalized
+        return scale_to_height(normalized, reference, self.model.reference_door_width)
 
     @torch.no_grad()
     def _update_references(
         self, points: Tensor, normalized: Tensor, rotation: Tensor, labels: Tensor
     ) -> None:
         """Running means over the training clouds that show a door (`REFERENCE_MOMENTUM` per batch; the first
-        batch's mean to start): their door height (`scale_invariant_cloud`), then where their labelled p*
-        lies in the door frame at that height (`contact_prior_radius`)."""
-        heights = door_heights(normalized.float())
-        door = heights > MIN_DOOR_HEIGHT
+        batch's mean to start): their door height and width (`scale_invariant_cloud`), then where their
+        labelled p* lies in the door frame at that size (`contact_prior_radius`)."""
+        extents = door_extents(normalized.float())
+        door = extents[:, 2] > MIN_DOOR_HEIGHT
         if not door.any():
             return
         if self.config.scale_invariant_cloud:
-            _update_running_mean(self.model.reference_door_height, heights[door].mean())
+            _update_running_mean(self.model.reference_door_height, extents[door, 2].mean())
+            if self.model.reference_door_width is not None:
+                _update_running_mean(self.model.reference_door_width, extents[door, 1].mean())
         if self.config.contact_prior_radius is not None:
             labelled = contact_point_from_labels(points, labels).unsqueeze(1)
             aligned = to_cloud_frame(labelled, points[:, :1], normalized[:, :1], rotation)[:, 0]
@@ -555,10 +579,12 @@ class ObjectCentricACT(nn.Module):
             vote_head=config.contact_votes,
         )
         self.cloud_encoder = DP3Encoder(3, config.dp3_out_channels, tuple(config.dp3_hidden))
-        # Height [m] of the training doors' clouds (`scale_invariant_cloud`); NaN until the first training batch.
+        # Height and width [m] of the training doors' clouds (`scale_invariant_cloud`); NaN until the first
+        # training batch.
         reference = torch.tensor(float("nan")) if config.scale_invariant_cloud else None
         self.register_buffer("reference_door_height", reference)
-        # Where the labelled p* lies in the training clouds' door frame, at that height (`contact_prior_radius`).
+        self.register_buffer("reference_door_width", None if reference is None else reference.clone())
+        # Where the labelled p* lies in the training clouds' door frame, at that size (`contact_prior_radius`).
         place = torch.full((3,), float("nan")) if config.contact_prior_radius is not None else None
         self.register_buffer("reference_contact_point", place)
 

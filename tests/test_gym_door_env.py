@@ -437,6 +437,42 @@ def test_masked_deprojection_keeps_the_masked_pixels_in_order():
     assert sensing.depth_to_points(depth, 45.0, position, rotation, mask=np.zeros_like(mask)).shape == (0, 3)
 
 
+def test_deprojected_pixels_are_in_the_image_and_points_past_its_edge_or_behind_are_not():
+    """`in_image` inverts `depth_to_points`: every pixel centre deprojected at any depth projects back into the
+    image (6 x 8: the vertical field of view spans the 6 rows); moved past the image's edge or behind the camera,
+    it does not."""
+    rotation = Rotation.from_euler("xyz", [0.3, -0.2, 1.0]).as_matrix()
+    position = np.array([1.0, -0.5, 0.8])
+    depth = np.random.default_rng(0).uniform(0.2, 3.0, size=(6, 8))
+    points = sensing.depth_to_points(depth, 45.0, position, rotation)
+    assert all(sensing.in_image(p, 45.0, position, rotation, 6, 8) for p in points)
+    right, up, backwards = rotation.T  # the camera's axes in the world frame
+    half_width = np.tan(np.deg2rad(45.0) / 2) * 8 / 6  # of the image at depth 1 m
+    centre = position - backwards  # on the optical axis 1 m ahead
+    assert sensing.in_image(centre + 0.99 * half_width * right, 45.0, position, rotation, 6, 8)
+    assert not sensing.in_image(centre + 1.01 * half_width * right, 45.0, position, rotation, 6, 8)
+    assert not sensing.in_image(
+        centre + 0.5 * np.tan(np.deg2rad(22.5)) * 2.02 * up, 45.0, position, rotation, 6, 8
+    )
+    assert not sensing.in_image(position + backwards, 45.0, position, rotation, 6, 8)
+
+
+def test_a_camera_that_cuts_the_handle_off_is_warned_about():
+    """Looking past the door (a random camera of README's *Doors cut off by the image's edge*), the handle lies
+    below the image; the default camera sees every variation's handle."""
+    with pytest.warns(
+        UserWarning, match=r"the handle at \(0.55, 0.0, 0.45\) .* is outside the camera's image"
+    ):
+        DoorEnv(
+            obs_type="state", camera_xyz=(-0.272, 1.213, 1.855), camera_lookat=(1.384, 0.413, 1.44)
+        ).close()
+    for variation in (1, 2, 3, 4):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            DoorEnv(obs_type="state", variation=variation).close()
+        assert not [w for w in caught if "outside the camera's image" in str(w.message)]
+
+
 def test_depth_encoding():
     encoded = sensing.encode_depth(np.array([[0.0, 1.0], [2.0, 5.0]]))
     assert encoded.shape == (2, 2, 3) and encoded.dtype == np.uint8

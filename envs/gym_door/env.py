@@ -156,6 +156,7 @@ class DoorEnv(gym.Env):
         self._door_geoms = np.array([self.model.geom(g).id for g in c.DOOR_GEOMS])
         self._check_door_clears_arm()
         self._warn_if_camera_behind_door()
+        self._warn_if_handle_out_of_view()
         self._camera_id = self.model.camera(c.CAMERA).id
         self._renderer: CameraRenderer | None = None
         self._frame: np.ndarray | None = None
@@ -200,6 +201,32 @@ class DoorEnv(gym.Env):
                     f"{tuple(np.round(xy, 3).tolist())}, door_yaw_deg={np.rad2deg(yaw):.1f}: the handle faces "
                     "away from it, so the observations do not show the handle. Put the camera on the robot's "
                     "side of the door.",
+                    stacklevel=3,
+                )
+                return
+
+    def _warn_if_handle_out_of_view(self) -> None:
+        """Warn when the handle lies outside the camera's image at some placement of the episodes.
+
+        A camera close to the door or looking past it (`camera_lookat`) can cut the handle off: its episodes are
+        valid, but the observations do not show the handle, as with a camera behind the door.
+        """
+        data = mujoco.MjData(self.model)
+        camera = self.model.camera(c.CAMERA).id
+        for xy, yaw in v.placement_extremes(self.placement, self.placement_noise):
+            scene.place_door(self.model, xy, yaw)
+            mujoco.mj_kinematics(self.model, data)
+            mujoco.mj_camlight(self.model, data)  # the camera's pose
+            handle = data.body(c.HANDLE_BODY).xpos
+            cam_mat = data.cam_xmat[camera].reshape(3, 3)
+            if not sensing.in_image(
+                handle, self.model.cam_fovy[camera], data.cam_xpos[camera], cam_mat, *self.image_size
+            ):
+                warnings.warn(
+                    f"camera_xyz={tuple(self._camera_xyz.tolist())}, camera_lookat="
+                    f"{tuple(self._camera_lookat.tolist())}: the handle at {tuple(np.round(handle, 3).tolist())} "
+                    f"(door_xy={tuple(np.round(xy, 3).tolist())}, door_yaw_deg={np.rad2deg(yaw):.1f}) is outside "
+                    "the camera's image, so the observations do not show it. Point the camera at the door.",
                     stacklevel=3,
                 )
                 return

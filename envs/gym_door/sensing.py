@@ -44,6 +44,18 @@ def depth_to_points(
     return points_cam @ np.asarray(cam_mat).T + np.asarray(cam_pos)
 
 
+def in_image(
+    point: np.ndarray, fovy_deg: float, cam_pos: np.ndarray, cam_mat: np.ndarray, height: int, width: int
+) -> bool:
+    """Whether the world point (3,) projects into the (height, width) image of the camera: in front of it and
+    inside its frustum (the inverse of `depth_to_points`, same arguments)."""
+    x, y, z = (np.asarray(point, dtype=np.float64) - cam_pos) @ np.asarray(cam_mat)  # camera frame
+    if z >= 0.0:  # the camera looks along -Z
+        return False
+    focal = 0.5 * height / np.tan(np.deg2rad(fovy_deg) / 2)
+    return abs(focal * x / -z) <= width / 2 and abs(focal * y / -z) <= height / 2
+
+
 def in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     """Boolean mask (N,) of the points (N, 3) inside the axis-aligned box [low, high]."""
     return np.all((points >= low) & (points <= high), axis=1)

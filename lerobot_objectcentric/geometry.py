@@ -210,9 +210,9 @@ def height_factors(normalized: Tensor, height: Tensor | float, width: Tensor | f
     """Factors (B,) that bring aligned door clouds to the training doors' size: to `height` [m], or with `width`
     [m] the smaller of height / h and width / w; 1 for clouds flatter than `MIN_DOOR_HEIGHT` (no door in view).
 
-    A door is scaled as a whole, and the image's edge, the arm and the handle only ever shorten its extents, so
-    the extent cut least measures its size: a camera close to the door or looking past it cuts the panel's top
-    or side off, and from the height alone a door of 0.67 m seen of a 0.8 m one read as 1.2x too small.
+    A door is scaled as a whole, and the image's edge and the arm only ever shorten its width and height, so the
+    extent cut least measures its size: a camera close to the door or looking past it cuts the panel's top or
+    side off, and from the height alone a door with 0.67 m of its 0.8 m in view read as 1.2x too small.
     """
     extents = door_extents(normalized)
     heights = extents[:, 2]

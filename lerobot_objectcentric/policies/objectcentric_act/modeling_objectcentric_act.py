@@ -47,7 +47,6 @@ from lerobot_objectcentric.geometry import (
     normalize_cloud,
     pose_from_contact_frame,
     pose_to_contact_frame,
-    scale_to_height,
     to_cloud_frame,
 )
 from lerobot_objectcentric.hub.model_card import ObjectCentricModelCardMixin
@@ -524,16 +523,13 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
 
     def _encoder_cloud(self, points: Tensor, normalized: Tensor) -> Tensor:
         """Cloud seen by the DP3 encoder: P' = R (P - c) (`cloud_center`), with `scale_invariant_cloud` scaled to
-        the training doors' height (as it is until a training batch has set that height); the raw base-frame
-        cloud in the ablation, so that the base-frame policy still sees where the door is."""
+        the training doors' size (`_size_factors`; as it is until a training batch has set that size); the raw
+        base-frame cloud in the ablation, so that the base-frame policy still sees where the door is."""
         if not self.config.use_object_frame:
             return points
-        if not self.config.scale_invariant_cloud:
+        if not self.config.scale_invariant_cloud or self.model.reference_door_height.isnan():
             return normalized
-        reference = self.model.reference_door_height
-        if reference.isnan():
-            return normalized
-        return scale_to_height(normalized, reference, self.model.reference_door_width)
+        return normalized * self._size_factors(normalized)[:, None, None]
 
     @torch.no_grad()
     def _update_references(

@@ -234,6 +234,31 @@ def cut_extents(normalized: Tensor, factors: Tensor, height: Tensor | float, wid
     return ((whole - extents) / 2).clamp_min(0.0)
 
 
+def masked_extents(points: Tensor, mask: Tensor) -> tuple[Tensor, Tensor]:
+    """Smallest and largest coordinates (B, 3) of each cloud's points (B, N, 3) where `mask` (B, N) is True;
+    +inf and -inf for a cloud with none."""
+    if points.ndim != 3 or points.shape[-1] != 3 or mask.shape != points.shape[:2]:
+        raise ValueError(
+            f"points must be (B, N, 3) and mask (B, N), got {tuple(points.shape)} and {tuple(mask.shape)}"
+        )
+    inf = _like(torch.inf, points)
+    low = torch.where(mask.unsqueeze(-1), points, inf).amin(dim=1)
+    high = torch.where(mask.unsqueeze(-1), points, -inf).amax(dim=1)
+    return low, high
+
+
+def clamp_to_centre_bounds(value: Tensor, low: Tensor, high: Tensor, half_length: Tensor | float) -> Tensor:
+    """`value` moved to the nearest point that can be the centre of a segment `half_length` long either way
+    that covers [`low`, `high`] (elementwise): [high - half_length, low + half_length].
+
+    A part of an object in view bounds where its centre lies. When the seen part is longer than the segment
+    the two bounds swap, and the result lies between them. Clamping onto an interval that holds the true
+    centre never moves an estimate away from it.
+    """
+    first, second = high - half_length, low + half_length
+    return torch.minimum(torch.maximum(value, torch.minimum(first, second)), torch.maximum(first, second))
+
+
 def scale_to_height(
     normalized: Tensor, height: Tensor | float, width: Tensor | float | None = None
 ) -> Tensor:

@@ -10,6 +10,7 @@ from gym_door import rotations as np_rotations
 from lerobot_objectcentric.geometry import (
     CLOUD_CENTERS,
     MIN_DOOR_HEIGHT,
+    clamp_to_centre_bounds,
     cloud_centers,
     cut_extents,
     door_heights,
@@ -17,6 +18,7 @@ from lerobot_objectcentric.geometry import (
     door_rotations,
     from_cloud_frame,
     height_factors,
+    masked_extents,
     matrix_to_rot6d,
     normalize_cloud,
     pose_from_contact_frame,
@@ -295,6 +297,59 @@ def test_height_factors_without_a_width_are_those_of_the_height_alone():
     torch.testing.assert_close(height_factors(cut, 0.8, 0.455), torch.tensor([1.0], dtype=torch.float64))
     flat = torch.zeros(1, 30, 3)
     torch.testing.assert_close(height_factors(flat, 0.8, 0.455), torch.ones(1))
+
+
+# --- where a partly seen handle can have its middle ----------------------------------------------------
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    centre=st.floats(-1.0, 1.0),
+    half=st.floats(0.01, 0.2),
+    ends=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)),
+    value=st.floats(-2.0, 2.0),
+)
+def test_clamping_to_the_centre_bounds_of_a_seen_part_never_moves_away_from_the_centre(
+    centre, half, ends, value
+):
+    """Any part [low, high] of a segment (centre, half) leaves its centre feasible, so the clamp keeps the true
+    centre and never takes an estimate farther from it; a feasible estimate stays where it is."""
+    a, b = sorted(ends)
+    low, high = (torch.tensor(centre - half + 2 * half * end, dtype=torch.float64) for end in (a, b))
+    clamped = clamp_to_centre_bounds(torch.tensor(value, dtype=torch.float64), low, high, half)
+    exact = clamp_to_centre_bounds(torch.tensor(centre, dtype=torch.float64), low, high, half)
+    assert exact.item() == pytest.approx(centre, abs=1e-9)
+    assert abs(clamped.item() - centre) <= abs(value - centre) + 1e-9
+    assert high - half - 1e-9 <= clamped <= low + half + 1e-9
+    if high - half <= value <= low + half:
+        assert clamped.item() == value
+
+
+@given(
+    low=st.floats(-1.0, 1.0), length=st.floats(0.0, 0.5), half=st.floats(0.0, 0.5), value=st.floats(-2.0, 2.0)
+)
+def test_a_part_seen_whole_or_longer_pins_the_centre_between_its_bounds(low, length, half, value):
+    """Seen end to end (length = 2 half), the part gives its middle whatever the estimate; seen longer than
+    the segment (a stray point), the result lies between the two bounds, which then swap."""
+    low_t, high_t = torch.tensor(low, dtype=torch.float64), torch.tensor(low + length, dtype=torch.float64)
+    clamped = clamp_to_centre_bounds(torch.tensor(value, dtype=torch.float64), low_t, high_t, length / 2)
+    assert clamped.item() == pytest.approx(low + length / 2, abs=1e-9)
+    if 2 * half <= length:
+        clamped = clamp_to_centre_bounds(torch.tensor(value, dtype=torch.float64), low_t, high_t, half)
+        assert low + half - 1e-9 <= clamped.item() <= low + length - half + 1e-9
+
+
+def test_masked_extents_are_those_of_the_chosen_points_and_infinite_for_none():
+    points = torch.randn(3, 50, 3, generator=torch.Generator().manual_seed(0))
+    mask = torch.rand(3, 50, generator=torch.Generator().manual_seed(1)) < 0.3
+    mask[2] = False
+    low, high = masked_extents(points, mask)
+    for b in range(2):
+        torch.testing.assert_close(low[b], points[b, mask[b]].amin(dim=0))
+        torch.testing.assert_close(high[b], points[b, mask[b]].amax(dim=0))
+    assert (low[2] == torch.inf).all() and (high[2] == -torch.inf).all()
+    with pytest.raises(ValueError, match=r"mask \(B, N\)"):
+        masked_extents(points, mask[:, :10])
 
 
 # --- door frame --------------------------------------------------------------------------------------

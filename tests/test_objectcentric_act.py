@@ -19,6 +19,7 @@ from lerobot_objectcentric.geometry import (
     cut_extents,
     door_rotations,
     height_factors,
+    masked_extents,
     matrix_to_rot6d,
     normalize_cloud,
     rot6d_to_matrix,
@@ -208,11 +209,11 @@ def test_logged_contact_error_is_that_of_the_inference_rule(overrides):
 @pytest.mark.parametrize("overrides", [{}, {"contact_votes": False}])
 @pytest.mark.parametrize("mode", ["topk_mean", "argmax"])
 def test_contact_candidates_give_the_inference_rules_p_star(overrides, mode):
-    """`contact_candidates` (the contact-error benchmark) gives the scores and points that inference takes
-    p* from: with the votes, the voted points, which then differ from the cloud; with the prior, the scores
-    of the points near the training p*."""
+    """`contact_candidates` gives the scores and points that inference takes p* from, before the extent bound:
+    with the votes, the voted points, which then differ from the cloud; with the prior, the scores of the
+    points near the training p*."""
     policy, preprocessor, _ = make_policy(
-        seed=5, contact_point_mode=mode, contact_tracking=False, **overrides
+        seed=5, contact_point_mode=mode, contact_tracking=False, contact_extent_bound=False, **overrides
     )
     if policy.model.segmentation.vote is not None:
         torch.nn.init.normal_(policy.model.segmentation.vote.weight, std=0.5)
@@ -666,6 +667,98 @@ def test_checkpoint_saved_before_the_reference_width_sizes_doors_by_height(tmp_p
     cut = door_cut_at_the_top(0.2)
     for sample in (batch, cut | {OBS_STATE: batch[OBS_STATE][:1]}):
         torch.testing.assert_close(loaded.predict_contact_point(sample), policy.predict_contact_point(sample))
+
+
+def certain_handle(policy: ObjectCentricACTPolicy, monkeypatch, vote_shift: float = 0.0) -> None:
+    """Replace the PointNet's scores by a certain handle: the points in front of the panel (door X > 0 in the
+    normalised cloud) at probability 0.9, the rest at 0.01; the points move `vote_shift` [m] along the door's
+    Y to their votes (a vote head thrown off along the bar)."""
+    original = policy._candidates
+
+    def candidates(points, normalized, rotation, scores, votes):
+        scores = torch.where(normalized[..., 0] > 0, math.log(0.9), math.log(0.01))
+        return original(points, normalized, rotation, scores, votes)
+
+    monkeypatch.setattr(policy, "_candidates", candidates)
+    shift = torch.tensor([0.0, vote_shift, 0.0])
+    monkeypatch.setattr(
+        policy,
+        "_voted_points",
+        lambda points, normalized, votes, rotation: points + (shift @ rotation).unsqueeze(1),
+    )
+
+
+def handle_extents(batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    """Lowest and highest door-frame coordinates (B, 3) of each cloud's handle points (`certain_handle`)."""
+    points = batch[OBS_POINT_CLOUD]
+    rotation = door_rotations(points)
+    handle = normalize_cloud(points, rotation, "box")[..., 0] > 0
+    return masked_extents(points @ rotation.mT, handle)
+
+
+def test_reference_contact_extent_is_the_running_mean_over_whole_training_clouds(monkeypatch):
+    """Half the extent of the confident points along each door axis, averaged like the other references;
+    clouds the augmentations changed (an occluded handle looks shorter) are left out."""
+    policy, preprocessor, _ = make_policy(
+        contact_prior_radius=None, occlusion_probability=0.0, sparse_cloud_probability=0.0
+    )
+    certain_handle(policy, monkeypatch)
+    first, second = preprocessor(make_batch(seed=0)), preprocessor(make_batch(seed=1))
+    assert policy.model.reference_contact_extent.isnan().all()
+    half = [(high - low).mean(dim=0) / 2 for low, high in (handle_extents(first), handle_extents(second))]
+    policy.train()
+    policy.forward(first)
+    torch.testing.assert_close(policy.model.reference_contact_extent, half[0])
+    policy.forward(second)
+    expected = half[0].lerp(half[1], modeling.REFERENCE_MOMENTUM)
+    torch.testing.assert_close(policy.model.reference_contact_extent, expected)
+    assert 0.06 < expected[1] < 0.09  # along the 12 cm bar (its points scattered by 1 cm)
+
+    occluded, preprocessor, _ = make_policy(contact_prior_radius=None, occlusion_probability=1.0)
+    certain_handle(occluded, monkeypatch)
+    occluded.train()
+    occluded.forward(first)
+    assert occluded.model.reference_contact_extent.isnan().all()
+
+
+def test_contact_extent_bound_keeps_p_star_on_a_bar_seen_whole_when_the_votes_overshoot(monkeypatch):
+    """Votes 5 cm along the bar (as a new view gave) move p* 5 cm along it. With the bar in view end to end,
+    the bound puts p* back on the bar's middle: within what its points reach past the reference half extent;
+    across the bar it changes nothing."""
+    policy, batch = trained_prior_policy()
+    certain_handle(policy, monkeypatch, vote_shift=0.05)
+    low, high = handle_extents(batch)
+    half, middle = (high - low) / 2, (high + low) / 2
+    reference = half[:, 1].min()
+    rotation = door_rotations(batch[OBS_POINT_CLOUD])
+
+    def door_frame(point):
+        return (point.unsqueeze(1) @ rotation.mT).squeeze(1)
+
+    policy.model.reference_contact_extent.copy_(torch.tensor([0.01, reference, 0.01]))
+    bounded = door_frame(policy.predict_contact_point(batch))
+    policy.model.reference_contact_extent.fill_(float("nan"))  # no reference: the votes as they are
+    voted = door_frame(policy.predict_contact_point(batch))
+    assert ((voted[:, 1] - middle[:, 1]).abs() > 0.03).all()
+    assert ((bounded[:, 1] - middle[:, 1]).abs() <= half[:, 1] - reference + 1e-6).all()
+    torch.testing.assert_close(bounded[:, [0, 2]], voted[:, [0, 2]])
+
+
+def test_checkpoint_saved_before_the_contact_extent_loads_without_the_bound(tmp_path, monkeypatch):
+    policy, batch = trained_prior_policy()
+    policy.model.reference_contact_extent.fill_(0.01)  # a bound that moves p*
+    policy.save_pretrained(tmp_path)
+    weights = load_file(tmp_path / "model.safetensors")
+    del weights[modeling.REFERENCE_EXTENT]
+    save_file(weights, tmp_path / "model.safetensors")
+    loaded = ObjectCentricACTPolicy.from_pretrained(tmp_path)
+    for model in (policy, loaded):
+        certain_handle(model, monkeypatch, vote_shift=0.05)
+    assert not loaded.config.contact_extent_bound and loaded.model.reference_contact_extent is None
+    bounded = policy.predict_contact_point(batch)
+    policy.model.reference_contact_extent = None
+    torch.testing.assert_close(loaded.predict_contact_point(batch), policy.predict_contact_point(batch))
+    assert not torch.allclose(bounded, policy.predict_contact_point(batch))
 
 
 def scaled_door(scene: dict[str, torch.Tensor], scale: float) -> dict[str, torch.Tensor]:

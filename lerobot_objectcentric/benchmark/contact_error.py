@@ -3,8 +3,8 @@
 The scripted expert drives each episode (so the frames cover approach, grasp and pull, the states a good
 policy visits), and on every `stride`-th frame the policy's p* (through the same observation chain as
 `lerobot-eval`, see `speed.load_policy`) is compared with the ground-truth contact point, the mean of the
-labelled points (section 3.1). Both p* rules are reported: "argmax" (the paper's) and "topk_mean", each on
-the scores and points inference takes p* from (`contact_candidates`: votes, contact prior). p* is that of each
+labelled points (section 3.1). Both p* rules are reported: "argmax" (the paper's) and "topk_mean", each as
+inference takes it (`predict_contact_point`: votes, contact prior, extent bound). p* is that of each
 observation alone: the tracker (`contact_tracking`) is left out, as it depends on what the policy did.
 
 Usage:
@@ -37,7 +37,6 @@ from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentri
 )
 from lerobot_objectcentric.policies.objectcentric_act.modeling_objectcentric_act import (
     contact_point_from_labels,
-    contact_point_from_scores,
 )
 
 FIRST_SEED = 100_000  # the benchmark's evaluation seeds: never used for demonstrations
@@ -97,11 +96,8 @@ def measure_variation(
                     batch = to_batch(raw)
                     points = batch[OBS_POINT_CLOUD]
                     truth = contact_point_from_labels(points, batch[OBS_CONTACT_LABEL])
-                    scores, candidates = policy.contact_candidates(batch)
                     for mode in CONTACT_POINT_MODES:
-                        predicted = contact_point_from_scores(
-                            candidates, scores, mode, policy.config.contact_topk
-                        )
+                        predicted = policy.predict_contact_point(batch, mode)
                         error = (predicted - truth).norm(dim=-1).item()
                         errors[mode]["all_frames"].append(error)
                         if step == 0:

@@ -90,6 +90,14 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             which runs along y, so only the position along y is biased in the points' mean; across the bar the
             points on it are exact, and there the votes of a door seen from a new angle were 7 cm off ("xyz":
             0/10 at x 0.65, y 0.3, yaw -30, where "y" and the points alone open 10/10; README).
+        contact_extent_bound: Keep p*, along `vote_axes`, where the middle of the handle can lie given its
+            confident points in this cloud (an addition to the paper): within half the training clouds'
+            extent of those points (`model.reference_contact_extent`, a running mean) of both ends of them
+            (`geometry.clamp_to_centre_bounds`). The votes are a learned guess, which a new view moved 3-5 cm
+            along the bar while the bar itself was in view end to end; its seen ends are not a guess. Where
+            the bar is seen whole this pins p* to its middle, where part of it is hidden it leaves the votes
+            the room the hidden part allows (README, *Votes that overshoot along the bar*). A checkpoint
+            saved before this existed loads with False.
         vote_loss_weight: Weight of the mean vote error [m] in the total loss (100: an error in cm).
         vote_radius: Door points within this distance [m] of the labelled p* train the votes (the 12 cm bar and
             its posts around a grasp point up to 2 cm from the bar's middle).
@@ -177,6 +185,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
 
     contact_votes: bool = True
     vote_axes: str = "y"
+    contact_extent_bound: bool = True
     vote_loss_weight: float = 100.0
     vote_radius: float = 0.12
     occlusion_probability: float = 0.5

@@ -38,12 +38,14 @@ from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
 from lerobot_objectcentric.contact_tracking import ContactTrack, confident_mean, track_contact_point
 from lerobot_objectcentric.geometry import (
     MIN_DOOR_HEIGHT,
+    clamp_to_centre_bounds,
     cloud_centers,
     cut_extents,
     door_extents,
     door_rotations,
     from_cloud_frame,
     height_factors,
+    masked_extents,
     normalize_cloud,
     pose_from_contact_frame,
     pose_to_contact_frame,
@@ -66,6 +68,7 @@ VOTE_WEIGHT = f"{SEGMENTATION_PREFIX}vote.weight"
 REFERENCE_HEIGHT = "model.reference_door_height"
 REFERENCE_WIDTH = "model.reference_door_width"
 REFERENCE_CONTACT = "model.reference_contact_point"
+REFERENCE_EXTENT = "model.reference_contact_extent"
 # Weight of each training batch in the running means of the reference door size and contact point (as
 # BatchNorm's momentum).
 REFERENCE_MOMENTUM = 0.01
@@ -103,9 +106,10 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         the paper's PointNet, instead of with a randomly initialised vote head. Likewise one saved before
         `scale_invariant_cloud` has no reference door height and loads with its encoder cloud in metres, one
         saved before the reference door width sizes its doors by their height alone, one saved before
-        `contact_prior_radius` has no reference contact point and loads without the prior, and
-        one whose saved config (beside the weights, locally and in the Hub cache) has no `cloud_center` was
-        trained on clouds centred on their centroid and loads with that."""
+        `contact_prior_radius` has no reference contact point and loads without the prior, one saved before
+        `contact_extent_bound` loads without the bound, and one whose saved config (beside the weights, locally
+        and in the Hub cache) has no `cloud_center` was trained on clouds centred on their centroid and loads
+        with that."""
         with safe_open(model_file, framework="pt") as weights:
             keys = set(weights.keys())  # safe_open has no `in`
         saved_config = Path(model_file).with_name(CONFIG_NAME)
@@ -140,6 +144,13 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             )
             model.config.contact_prior_radius = None
             model.model.reference_contact_point = None
+        if model.config.contact_extent_bound and REFERENCE_EXTENT not in keys:
+            logging.info(
+                "The checkpoint has no reference contact extent (saved before it existed): "
+                "contact_extent_bound=False."
+            )
+            model.config.contact_extent_bound = False
+            model.model.reference_contact_extent = None
         return super()._load_as_safetensor(model, model_file, map_location, strict)
 
     def get_optim_params(self) -> list[dict]:
@@ -192,13 +203,15 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         return pose_from_contact_frame(actions, rotation, contact_point)
 
     @torch.no_grad()
-    def predict_contact_point(self, batch: dict[str, Tensor]) -> Tensor:
+    def predict_contact_point(self, batch: dict[str, Tensor], mode: str | None = None) -> Tensor:
         """Contact point p* (B, 3) in the base frame of this observation alone: from labels with
-        `contact_source="oracle"`, else from the PointNet's scores by `contact_point_mode` (algorithm 3.2,
-        line 6). Chunks use the tracked p* (`contact_tracking`), which also depends on earlier steps."""
+        `contact_source="oracle"`, else from the PointNet's scores by `mode` (default `contact_point_mode`;
+        algorithm 3.2, line 6), held by `contact_extent_bound`. Chunks use the tracked p* (`contact_tracking`),
+        which also depends on earlier steps."""
         self._eval_mode()
         rotation = self.door_rotation(batch)
-        return self._contact_point(batch, self._normalize(batch[OBS_POINT_CLOUD], rotation), rotation)
+        normalized = self._normalize(batch[OBS_POINT_CLOUD], rotation)
+        return self._contact_point(batch, normalized, rotation, mode=mode)
 
     @property
     def tracked_contact_point(self) -> Tensor | None:
@@ -218,8 +231,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
     def contact_candidates(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         """The scores (B, N) and base-frame points (B, N, 3) that `contact_point_from_scores` takes p* from at
         inference (`_candidates`): the PointNet's, with the points moved to their votes (`contact_votes`) and
-        those far from the training p* left out (`contact_prior_radius`). So any p* rule can be measured as
-        inference applies it."""
+        those far from the training p* left out (`contact_prior_radius`); `contact_extent_bound` then moves
+        that p* (`predict_contact_point` gives the result)."""
         self._eval_mode()
         points = batch[OBS_POINT_CLOUD]
         rotation = self.door_rotation(batch)
@@ -349,24 +362,47 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         mask = offset.new_tensor([axis in self.config.vote_axes for axis in DOOR_AXES])
         return points + (offset * mask) @ rotation
 
+    def _bound_to_handle(self, estimate: Tensor, points: Tensor, scores: Tensor, rotation: Tensor) -> Tensor:
+        """`estimate` (B, 3) moved, along `vote_axes`, to where the middle of a handle as long as the training
+        clouds' can lie, given where this cloud's confident points (`scores` (B, N), base-frame `points`) end
+        (`contact_extent_bound`); unchanged without confident points or a reference extent."""
+        half = self.model.reference_contact_extent
+        if half is None or half.isnan().any():
+            return estimate
+        confident = scores.exp() >= self.config.contact_confidence
+        low, high = masked_extents(points @ rotation.transpose(-1, -2), confident)  # door axes (p' = p R^T)
+        aligned = (estimate.unsqueeze(1) @ rotation.transpose(-1, -2)).squeeze(1)
+        axes = aligned.new_tensor([axis in self.config.vote_axes for axis in DOOR_AXES], dtype=torch.bool)
+        bound = axes & confident.any(dim=1, keepdim=True)
+        aligned = torch.where(bound, clamp_to_centre_bounds(aligned, low, high, half), aligned)
+        return (aligned.unsqueeze(1) @ rotation).squeeze(1)
+
     def _contact_point(
-        self, batch: dict[str, Tensor], normalized: Tensor, rotation: Tensor, track: bool = False
+        self,
+        batch: dict[str, Tensor],
+        normalized: Tensor,
+        rotation: Tensor,
+        track: bool = False,
+        mode: str | None = None,
     ) -> Tensor:
-        """p* of the batch; with `track`, the episode's tracked p* (`contact_tracking`), updated by it."""
+        """p* of the batch by `mode` (default `contact_point_mode`); with `track`, the episode's tracked p*
+        (`contact_tracking`), updated by it."""
         points = batch[OBS_POINT_CLOUD]
         if self.config.contact_source == "oracle":
             return contact_point_from_labels(points, _contact_labels(batch))
-        scores, points = self._segment(points, normalized, rotation)
-        mode, topk = self.config.contact_point_mode, self.config.contact_topk
+        scores, candidates = self._segment(points, normalized, rotation)
+        mode, topk = mode or self.config.contact_point_mode, self.config.contact_topk
         if not (track and self.config.contact_tracking):
-            return contact_point_from_scores(points, scores, mode, topk)
+            estimate = contact_point_from_scores(candidates, scores, mode, topk)
+            return self._bound_to_handle(estimate, points, scores, rotation)
         confident = (scores.exp() >= self.config.contact_confidence).sum(dim=1)
         if mode == "topk_mean":
             # Relative to the most probable point: the same weighted mean, which cannot underflow to zero.
             relative = (scores - scores.amax(dim=1, keepdim=True)).exp()
-            candidate = confident_mean(points, relative, confident, topk)
+            candidate = confident_mean(candidates, relative, confident, topk)
         else:
-            candidate = contact_point_from_scores(points, scores, mode, topk)
+            candidate = contact_point_from_scores(candidates, scores, mode, topk)
+        candidate = self._bound_to_handle(candidate, points, scores, rotation)
         self._contact_track = track_contact_point(
             self._contact_track,
             candidate,
@@ -429,7 +465,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             rotation: (B, 3, 3) their door rotations. normalized: `self._normalize(points, rotation)`, if known.
         """
         labelled_point = contact_point_from_labels(points, labels)
-        seen, seen_labels = self._augment(points, labels, labelled_point)
+        seen, seen_labels, whole = self._augment(points, labels, labelled_point)
         if seen is not points or normalized is None:
             normalized = self._normalize(seen, rotation)
         log_probs, feature_transform, votes = self.model.segmentation(normalized)
@@ -438,9 +474,12 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         loss = nll + self.config.feature_transform_reg_weight * regularizer
         with torch.no_grad():  # p* by the inference rule on this observation alone (no tracking)
             scores, candidates = self._candidates(seen, normalized, rotation, log_probs[..., 1], votes)
+            if self.training and self.model.reference_contact_extent is not None:
+                self._update_contact_extent(seen[whole], scores[whole], rotation[whole])
             predicted = contact_point_from_scores(
                 candidates, scores, self.config.contact_point_mode, self.config.contact_topk
             )
+            predicted = self._bound_to_handle(predicted, seen, scores, rotation)
             contact_error = (predicted - labelled_point).norm(dim=-1).mean()
         loss_dict = {
             "segmentation_nll": nll.item(),
@@ -482,26 +521,32 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             "width_mse": width.item(),
         }
 
-    def _augment(self, points: Tensor, labels: Tensor, contact_point: Tensor) -> tuple[Tensor, Tensor]:
+    def _augment(
+        self, points: Tensor, labels: Tensor, contact_point: Tensor
+    ) -> tuple[Tensor, Tensor, Tensor]:
         """The door cloud and labels the PointNet trains on (in training mode): with `occlusion_probability`, a
-        sphere near p* hidden (`occlude_spheres`); then with `sparse_cloud_probability`, thinned (`thin_clouds`)."""
+        sphere near p* hidden (`occlude_spheres`); then with `sparse_cloud_probability`, thinned (`thin_clouds`).
+        Also (B,) True for the clouds left as they were."""
         config = self.config
-        if not self.training:
-            return points, labels
         batch_size, num_points = points.shape[:2]
         device = points.device
+        whole = torch.ones(batch_size, dtype=torch.bool, device=device)
+        if not self.training:
+            return points, labels, whole
         if config.occlusion_probability > 0.0:
             spread = config.occlusion_spread * (2 * torch.rand(batch_size, 3, device=device) - 1)
             low, high = config.occlusion_radius
             radii = low + (high - low) * torch.rand(batch_size, device=device)
             applied = torch.rand(batch_size, device=device) < config.occlusion_probability
             points, labels = occlude_spheres(points, labels, contact_point + spread, radii * applied)
+            whole &= ~applied
         if config.sparse_cloud_probability > 0.0:
             fewest = max(1, math.ceil(config.sparse_cloud_min_fraction * num_points))
             keep = torch.randint(fewest, num_points + 1, (batch_size,), device=device)
             applied = torch.rand(batch_size, device=device) < config.sparse_cloud_probability
             points, labels = thin_clouds(points, labels, torch.where(applied, keep, num_points))
-        return points, labels
+            whole &= ~applied | (keep == num_points)
+        return points, labels, whole
 
     def _vote_error(self, votes: Tensor, points: Tensor, contact_point: Tensor) -> Tensor:
         """Mean distance [m] between p* and the votes of the points within `vote_radius` of it (any one frame:
@@ -552,6 +597,16 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             place = aligned * self._size_factors(normalized)[:, None]
             _update_running_mean(self.model.reference_contact_point, place[door].float().mean(dim=0))
 
+    def _update_contact_extent(self, points: Tensor, scores: Tensor, rotation: Tensor) -> None:
+        """Running mean of half the extent [m] of the confident points along each door axis, over the training
+        clouds (whole, as a camera saw them) whose confident points are apart along every axis (`contact_extent_bound`)."""
+        confident = scores.exp() >= self.config.contact_confidence
+        low, high = masked_extents(points @ rotation.transpose(-1, -2), confident)
+        half = (high - low) / 2
+        seen = (half > 0).all(dim=1)  # confident points apart along every axis (none: -inf)
+        if seen.any():
+            _update_running_mean(self.model.reference_contact_extent, half[seen].float().mean(dim=0))
+
 
 def _update_running_mean(reference: Tensor, mean: Tensor) -> None:
     """`reference` moved `REFERENCE_MOMENTUM` of the way to `mean` in place; `mean` itself while it is NaN."""
@@ -583,6 +638,10 @@ class ObjectCentricACT(nn.Module):
         # Where the labelled p* lies in the training clouds' door frame, at that size (`contact_prior_radius`).
         place = torch.full((3,), float("nan")) if config.contact_prior_radius is not None else None
         self.register_buffer("reference_contact_point", place)
+        # Half the extent [m] of the PointNet's confident points along each door axis in the training clouds
+        # (`contact_extent_bound`).
+        extent = torch.full((3,), float("nan")) if config.contact_extent_bound else None
+        self.register_buffer("reference_contact_extent", extent)
 
         # CVAE encoder (training only), BERT-style: the CLS output gives [mu, 2 log sigma] of z.
         self.vae_encoder = ACTEncoder(config, is_vae_encoder=True)

@@ -166,13 +166,20 @@ for name, (policy, pre, post) in loaded.items():
     torch.manual_seed(0)
     actions[name] = torch.cat([post(policy.select_action(pre(dict(frame)))) for frame in frames])
 weights = {name: policy.state_dict() for name, (policy, _, _) in loaded.items()}
+
+
+def same(a, b):
+    # Bit-equal, NaN included: a reference buffer that no training batch has set stays NaN.
+    return torch.equal(a, b) or (a.is_floating_point() and torch.allclose(a, b, rtol=0, atol=0, equal_nan=True))
+
+
 print(json.dumps({
     "type": loaded["hub"][0].config.type,
     "class": type(loaded["hub"][0]).__name__,
     "actions_shape": list(actions["hub"].shape),
     "actions_equal": bool(torch.equal(actions["hub"], actions["local"])),
     "weights_equal": weights["hub"].keys() == weights["local"].keys()
-                     and all(torch.equal(weights["hub"][k], weights["local"][k]) for k in weights["hub"]),
+                     and all(same(weights["hub"][k], weights["local"][k]) for k in weights["hub"]),
 }))
 """
 )

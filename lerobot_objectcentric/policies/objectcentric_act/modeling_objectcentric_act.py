@@ -362,20 +362,24 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         mask = offset.new_tensor([axis in self.config.vote_axes for axis in DOOR_AXES])
         return points + (offset * mask) @ rotation
 
-    def _bound_to_handle(self, estimate: Tensor, points: Tensor, scores: Tensor, rotation: Tensor) -> Tensor:
+    def _bound_to_handle(
+        self, estimate: Tensor, points: Tensor, normalized: Tensor, scores: Tensor, rotation: Tensor
+    ) -> Tensor:
         """`estimate` (B, 3) moved, along `vote_axes`, to where the middle of a handle as long as the training
-        clouds' can lie, given where this cloud's confident points (`scores` (B, N), base-frame `points`) end
-        (`contact_extent_bound`); unchanged without confident points or a reference extent."""
+        clouds' can lie, given where this cloud's confident points (`scores` (B, N); base-frame `points`, their
+        `normalized` door-frame copy) end (`contact_extent_bound`); unchanged without confident points or a
+        reference extent."""
         half = self.model.reference_contact_extent
         if half is None or half.isnan().any():
             return estimate
         confident = scores.exp() >= self.config.contact_confidence
-        low, high = masked_extents(points @ rotation.transpose(-1, -2), confident)  # door axes (p' = p R^T)
-        aligned = (estimate.unsqueeze(1) @ rotation.transpose(-1, -2)).squeeze(1)
+        low, high = masked_extents(normalized, confident)
+        anchor, anchor_normalized = points[:, :1], normalized[:, :1]
+        aligned = to_cloud_frame(estimate.unsqueeze(1), anchor, anchor_normalized, rotation).squeeze(1)
         axes = aligned.new_tensor([axis in self.config.vote_axes for axis in DOOR_AXES], dtype=torch.bool)
         bound = axes & confident.any(dim=1, keepdim=True)
         aligned = torch.where(bound, clamp_to_centre_bounds(aligned, low, high, half), aligned)
-        return (aligned.unsqueeze(1) @ rotation).squeeze(1)
+        return from_cloud_frame(aligned.unsqueeze(1), anchor, anchor_normalized, rotation).squeeze(1)
 
     def _contact_point(
         self,
@@ -394,7 +398,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         mode, topk = mode or self.config.contact_point_mode, self.config.contact_topk
         if not (track and self.config.contact_tracking):
             estimate = contact_point_from_scores(candidates, scores, mode, topk)
-            return self._bound_to_handle(estimate, points, scores, rotation)
+            return self._bound_to_handle(estimate, points, normalized, scores, rotation)
         confident = (scores.exp() >= self.config.contact_confidence).sum(dim=1)
         if mode == "topk_mean":
             # Relative to the most probable point: the same weighted mean, which cannot underflow to zero.
@@ -402,7 +406,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             candidate = confident_mean(candidates, relative, confident, topk)
         else:
             candidate = contact_point_from_scores(candidates, scores, mode, topk)
-        candidate = self._bound_to_handle(candidate, points, scores, rotation)
+        candidate = self._bound_to_handle(candidate, points, normalized, scores, rotation)
         self._contact_track = track_contact_point(
             self._contact_track,
             candidate,
@@ -475,11 +479,11 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         with torch.no_grad():  # p* by the inference rule on this observation alone (no tracking)
             scores, candidates = self._candidates(seen, normalized, rotation, log_probs[..., 1], votes)
             if self.training and self.model.reference_contact_extent is not None:
-                self._update_contact_extent(seen[whole], scores[whole], rotation[whole])
+                self._update_contact_extent(normalized[whole], scores[whole])
             predicted = contact_point_from_scores(
                 candidates, scores, self.config.contact_point_mode, self.config.contact_topk
             )
-            predicted = self._bound_to_handle(predicted, seen, scores, rotation)
+            predicted = self._bound_to_handle(predicted, seen, normalized, scores, rotation)
             contact_error = (predicted - labelled_point).norm(dim=-1).mean()
         loss_dict = {
             "segmentation_nll": nll.item(),
@@ -597,11 +601,12 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             place = aligned * self._size_factors(normalized)[:, None]
             _update_running_mean(self.model.reference_contact_point, place[door].float().mean(dim=0))
 
-    def _update_contact_extent(self, points: Tensor, scores: Tensor, rotation: Tensor) -> None:
+    def _update_contact_extent(self, normalized: Tensor, scores: Tensor) -> None:
         """Running mean of half the extent [m] of the confident points along each door axis, over the training
-        clouds (whole, as a camera saw them) whose confident points are apart along every axis (`contact_extent_bound`)."""
+        clouds (whole, as a camera saw them; door-normalised) whose confident points are apart along every axis
+        (`contact_extent_bound`)."""
         confident = scores.exp() >= self.config.contact_confidence
-        low, high = masked_extents(points @ rotation.transpose(-1, -2), confident)
+        low, high = masked_extents(normalized, confident)
         half = (high - low) / 2
         seen = (half > 0).all(dim=1)  # confident points apart along every axis (none: -inf)
         if seen.any():

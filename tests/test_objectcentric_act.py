@@ -620,13 +620,29 @@ def test_contact_prior_gives_its_place_when_no_candidate_is_near_it():
     assert torch.isfinite(scores).all()
 
 
-def door_cut_at_the_top(cut: float) -> dict[str, torch.Tensor]:
-    """A batch of one door whose panel's top `cut` [m] lies outside the image (a camera close to the door):
-    the points above it dropped and the cloud refilled with repeats of the rest, as the env fills it."""
+def door_cut(top: float = 0.0, bottom: float = 0.0, hinge_side: float = 0.0) -> dict[str, torch.Tensor]:
+    """A batch of one door with its panel's `top`, `bottom` and `hinge_side` [m] outside the image (a camera
+    close to the door, or low and looking up): the points there dropped and the cloud refilled with repeats of
+    the rest, as the env fills it."""
     scene = door_scene(torch.Generator().manual_seed(7), 0.0, torch.tensor([0.6, 0.0, 0.5]))
-    keep = torch.nonzero(scene[OBS_POINT_CLOUD][:, 2] <= 0.5 + 0.4 - cut).squeeze(1)
+    points = scene[OBS_POINT_CLOUD]  # the door turned to face the robot: its hinge side at base y > 0
+    seen = (
+        (points[:, 2] <= 0.9 - top) & (points[:, 2] >= 0.1 + bottom) & (points[:, 1] <= 0.2275 - hinge_side)
+    )
+    keep = torch.nonzero(seen).squeeze(1)
     keep = keep[torch.arange(NUM_POINTS) % len(keep)]
     return {key: scene[key][keep][None] for key in (OBS_POINT_CLOUD, OBS_CONTACT_LABEL)}
+
+
+def prior_error(policy: ObjectCentricACTPolicy, batch: dict[str, torch.Tensor]) -> float:
+    """How far [m] p* lies from the labelled contact point when the PointNet marks the labelled points, with
+    the contact prior applied."""
+    points, labels = batch[OBS_POINT_CLOUD], batch[OBS_CONTACT_LABEL]
+    rotation = door_rotations(points)
+    normalized = policy._normalize(points, rotation)
+    scores, candidates = policy._candidates(points, normalized, rotation, labels - 5.0, None)
+    p_star = contact_point_from_scores(candidates, scores, "topk_mean", 8)
+    return (p_star - contact_point_from_labels(points, labels)).norm().item()
 
 
 @pytest.mark.parametrize("with_width", [True, False])
@@ -637,14 +653,41 @@ def test_contact_prior_keeps_the_handle_of_a_door_cut_at_the_image_edge(with_wid
     policy, _ = trained_prior_policy()
     if not with_width:
         policy.model.reference_door_width = None
-    batch = door_cut_at_the_top(0.2)
+    error = prior_error(policy, door_cut(top=0.2))
+    assert (error < 0.01) if with_width else (error > 0.05)
+
+
+@pytest.mark.parametrize("max_door_scale", [1.25, None])
+def test_contact_prior_keeps_the_handle_of_a_door_cut_along_both_axes(max_door_scale):
+    """Cut 0.2 m at the bottom and 0.1 m on the hinge side (a low camera looking up), neither extent is whole
+    and the door reads 1.29x too small: the prior's place lies 12 cm from the handle and leaves it out. Read at
+    the other sizes the cuts allow, the handle is a candidate again; with the first reading only, p* is the
+    place."""
+    policy, _ = trained_prior_policy()
+    policy.config.contact_prior_max_door_scale = max_door_scale
+    error = prior_error(policy, door_cut(bottom=0.2, hinge_side=0.1))
+    assert (error < 0.01) if max_door_scale else (error > 0.1)
+
+
+def test_contact_prior_reads_other_sizes_only_when_no_candidate_fits():
+    """While the handle's points fit the size read, a confident point that only a door read 1.25x larger
+    would bring near the prior's place stays left out."""
+    policy, batch = trained_prior_policy()
     points, labels = batch[OBS_POINT_CLOUD], batch[OBS_CONTACT_LABEL]
     rotation = door_rotations(points)
     normalized = policy._normalize(points, rotation)
-    scores, candidates = policy._candidates(points, normalized, rotation, labels - 5.0, None)
-    p_star = contact_point_from_scores(candidates, scores, "topk_mean", 8)
-    error = (p_star - contact_point_from_labels(points, labels)).norm().item()
-    assert (error < 0.01) if with_width else (error > 0.05)
+    factors = height_factors(
+        normalized, policy.model.reference_door_height, policy.model.reference_door_width
+    )
+    larger = policy._near_prior(normalized, normalized, factors / 1.25) & ~policy._near_prior(
+        normalized, normalized, factors
+    )
+    assert larger.any(dim=1).all()
+    spurious = larger.float().argmax(dim=1)
+    scores = (labels - 5.0).scatter(1, spurious[:, None], 0.0)  # the most confident point
+    gated, _ = policy._candidates(points, normalized, rotation, scores, None)
+    assert gated[torch.arange(len(spurious)), spurious].isneginf().all()
+    assert gated[labels.bool()].isfinite().all()
 
 
 def test_checkpoint_saved_before_the_contact_prior_loads_without_it(tmp_path):
@@ -664,7 +707,7 @@ def test_checkpoint_saved_before_the_reference_width_sizes_doors_by_height(tmp_p
     loaded = ObjectCentricACTPolicy.from_pretrained(tmp_path)
     assert loaded.model.reference_door_width is None
     policy.model.reference_door_width = None
-    cut = door_cut_at_the_top(0.2)
+    cut = door_cut(top=0.2)
     for sample in (batch, cut | {OBS_STATE: batch[OBS_STATE][:1]}):
         torch.testing.assert_close(loaded.predict_contact_point(sample), policy.predict_contact_point(sample))
 
@@ -918,6 +961,7 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"sparse_cloud_probability": -0.1}, "sparse_cloud_probability"),
         ({"sparse_cloud_min_fraction": 0.0}, "sparse_cloud_min_fraction"),
         ({"vote_radius": -0.1}, "vote_radius"),
+        ({"contact_prior_max_door_scale": 0.9}, "contact_prior_max_door_scale"),
         ({"vote_axes": "yy"}, "vote_axes"),
         ({"vote_axes": "w"}, "vote_axes"),
         ({"crop_box": [[0.0, 0.0, 0.0]]}, "crop_box"),

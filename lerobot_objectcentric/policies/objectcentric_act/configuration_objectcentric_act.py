@@ -70,6 +70,13 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             handle bar end-on (a door turned -30 deg at y > 0) put p* 5-14 cm off on two of four training
             seeds. Made for `cloud_center="box"`: about the centroid, p* moves 8-12 cm with the view. None = no
             prior (the paper); a checkpoint saved before this existed loads with None.
+        contact_prior_max_door_scale: The largest door, relative to the training doors, that the contact prior
+            allows for when no candidate fits its first reading of the door's size (an addition to the paper).
+            That reading (`geometry.height_factors`) takes the extent the image's edge cut least as whole; a low
+            camera looking up can cut a door's bottom and its side at once, and then the door read 1.29x too
+            small and the prior's place lay 11 cm above the handle. With no candidate near that place, the
+            candidates of every size from this one up to the first reading's are kept, each with its own cut
+            allowed for, before p* falls back to the place. None = the first reading only.
         contact_tracking: Carry p* through occlusions of the handle at inference (`contact_tracking`, an
             addition to the paper): hold the estimate with the most confident points while the door is still,
             move it with the gripper once the gripper has closed on it. With the camera behind the arm (arc
@@ -177,6 +184,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     contact_point_mode: str = "topk_mean"
     contact_topk: int = 8
     contact_prior_radius: float | None = 0.08
+    contact_prior_max_door_scale: float | None = 1.25
     contact_tracking: bool = True
     contact_confidence: float = 0.5
     tracking_grasp_width: float = 0.03
@@ -265,6 +273,11 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         if self.contact_prior_radius is not None and not self.contact_prior_radius > 0:
             raise ValueError(
                 f"`contact_prior_radius` must be > 0 [m] or None, got {self.contact_prior_radius}."
+            )
+        if self.contact_prior_max_door_scale is not None and not self.contact_prior_max_door_scale >= 1:
+            raise ValueError(
+                "`contact_prior_max_door_scale` must be >= 1 (a door at least the training doors' size) or None, "
+                f"got {self.contact_prior_max_door_scale}."
             )
         if self.cloud_center not in CLOUD_CENTERS:
             raise ValueError(f"`cloud_center` must be one of {CLOUD_CENTERS}, got {self.cloud_center!r}.")

@@ -72,6 +72,10 @@ REFERENCE_EXTENT = "model.reference_contact_extent"
 # Weight of each training batch in the running means of the reference door size and contact point (as
 # BatchNorm's momentum).
 REFERENCE_MOMENTUM = 0.01
+# Door sizes the contact prior tries, evenly spaced, when no candidate fits the size read
+# (`contact_prior_max_door_scale`): 0.06 apart in factor over its default range, which moves a candidate
+# on the door by at most 2.4 cm, under the prior's radius.
+PRIOR_SIZE_STEPS = 9
 
 
 class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, PreTrainedPolicy):
@@ -315,19 +319,23 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         self, points: Tensor, normalized: Tensor, rotation: Tensor, scores: Tensor, votes: Tensor | None
     ) -> tuple[Tensor, Tensor]:
         """The scores (B, N) and base-frame points (B, N, 3) p* is taken from: the points moved to their votes
-        (`contact_votes`), those far from the training p* left out (`contact_prior_radius`)."""
+        (`contact_votes`), those far from the training p* left out (`contact_prior_radius`, at the door size
+        read or, with none near, at any size down to `contact_prior_max_door_scale`'s)."""
         voted = self._voted_points(points, normalized, votes, rotation)
         prior = self.model.reference_contact_point
         if self.config.contact_prior_radius is None or prior.isnan().any():
             return scores, voted
         factors = self._size_factors(normalized)
         aligned = to_cloud_frame(voted, points, normalized, rotation)  # each candidate from its own point
-        # A door cut by the image's edge moves its box centre, and the prior's place with it, by up to
-        # `cut_extents` along each axis; a candidate that far off the place along it still counts.
-        cut = self._cut_extents(normalized, factors)[:, None]
-        offset = (aligned * factors[:, None, None] - prior).abs() - cut
-        inside = offset.clamp_min(0.0).norm(dim=-1) <= self.config.contact_prior_radius
+        inside = self._near_prior(aligned, normalized, factors)
         none = ~inside.any(dim=1, keepdim=True)
+        if self.config.contact_prior_max_door_scale is not None and self._sized_by_width():
+            # With no candidate near the place, the door may be cut along both axes, and then its size is only
+            # bounded: from the largest door allowed for up to the size read (a cut only shortens an extent).
+            low = factors.clamp_max(1.0 / self.config.contact_prior_max_door_scale)  # the largest door's
+            for share in torch.linspace(0.0, 1.0, PRIOR_SIZE_STEPS).tolist():
+                inside = inside | (none & self._near_prior(aligned, normalized, low.lerp(factors, share)))
+            none = ~inside.any(dim=1, keepdim=True)
         place = from_cloud_frame(prior / factors[:, None, None], points[:, :1], normalized[:, :1], rotation)
         return (
             scores.masked_fill(~(inside | none), -torch.inf),
@@ -342,13 +350,27 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             return normalized.new_ones(normalized.shape[0])
         return height_factors(normalized, reference, self.model.reference_door_width)
 
+    def _near_prior(self, aligned: Tensor, normalized: Tensor, factors: Tensor) -> Tensor:
+        """Which candidates (`aligned` (B, N, 3), in the door frame of `normalized`) lie within
+        `contact_prior_radius` of the prior's place (B, N), the clouds read at `factors` (B,) of their size."""
+        # A door cut by the image's edge moves its box centre, and the prior's place with it, by up to
+        # `cut_extents` along each axis; a candidate that far off the place along it still counts.
+        cut = self._cut_extents(normalized, factors)[:, None]
+        offset = (aligned * factors[:, None, None] - self.model.reference_contact_point).abs() - cut
+        return offset.clamp_min(0.0).norm(dim=-1) <= self.config.contact_prior_radius
+
+    def _sized_by_width(self) -> bool:
+        """Whether door clouds are sized against both the training doors' height and width (a checkpoint
+        saved before the reference width has only the height; see `scale_invariant_cloud`)."""
+        height, width = self.model.reference_door_height, self.model.reference_door_width
+        return self.config.scale_invariant_cloud and width is not None and not height.isnan()
+
     def _cut_extents(self, normalized: Tensor, factors: Tensor) -> Tensor:
         """Half of what the scaled door clouds lack of the training doors' width and height (B, 3)
         (`geometry.cut_extents`); 0 without a reference size."""
-        height, width = self.model.reference_door_height, self.model.reference_door_width
-        if not self.config.scale_invariant_cloud or width is None or height.isnan():
+        if not self._sized_by_width():
             return normalized.new_zeros(normalized.shape[0], 3)
-        return cut_extents(normalized, factors, height, width)
+        return cut_extents(normalized, factors, self.model.reference_door_height, self.model.reference_door_width)
 
     def _voted_points(
         self, points: Tensor, normalized: Tensor, votes: Tensor | None, rotation: Tensor

@@ -559,9 +559,9 @@ def test_reference_contact_point_is_the_running_mean_of_training_batches():
     assert (expected[1:] - HANDLE_GRASP[1:]).norm() < 0.03
 
 
-def trained_prior_policy(radius: float | None = 0.08):
+def trained_prior_policy(radius: float | None = 0.08, **overrides):
     """A policy whose reference height and contact point are set (one training batch), in eval mode."""
-    policy, preprocessor, _ = make_policy(seed=5, contact_prior_radius=radius)
+    policy, preprocessor, _ = make_policy(seed=5, contact_prior_radius=radius, **overrides)
     batch = preprocessor(make_batch())
     policy.train()
     policy.forward(batch)
@@ -572,8 +572,9 @@ def trained_prior_policy(radius: float | None = 0.08):
 @pytest.mark.parametrize("radius", [0.08, None])
 def test_contact_prior_leaves_out_confident_points_far_from_the_training_contact(radius):
     """The most confident point, the farthest from where p* lay in training, is p* without the prior; with
-    it, p* is the most confident point within `contact_prior_radius` of that place."""
-    policy, batch = trained_prior_policy(radius)
+    it, p* is the most confident point within `contact_prior_radius` of that place (points on the panel
+    included: `contact_min_standoff` off)."""
+    policy, batch = trained_prior_policy(radius, contact_min_standoff=None)
     points = batch[OBS_POINT_CLOUD]
     rotation = policy.door_rotation(batch)
     normalized = policy._normalize(points, rotation)
@@ -617,7 +618,7 @@ def test_contact_prior_gives_its_place_when_no_candidate_is_near_it():
     torch.testing.assert_close(
         place.squeeze(1) * factors[:, None], torch.tensor([[1.0, 0.0, 0.0]]).expand(4, 3)
     )
-    assert torch.isfinite(scores).all()
+    assert torch.equal(scores.isfinite(), policy._out_of_panel(normalized))  # the prior leaves none out
 
 
 def door_cut(top: float = 0.0, bottom: float = 0.0, hinge_side: float = 0.0) -> dict[str, torch.Tensor]:
@@ -688,6 +689,33 @@ def test_contact_prior_reads_other_sizes_only_when_no_candidate_fits():
     gated, _ = policy._candidates(points, normalized, rotation, scores, None)
     assert gated[torch.arange(len(spurious)), spurious].isneginf().all()
     assert gated[labels.bool()].isfinite().all()
+
+
+@pytest.mark.parametrize("radius", [0.08, None])
+def test_points_on_the_panel_are_no_candidates_while_the_handle_is_seen(radius):
+    """Points on the panel's plane made the most confident are left out, with or without the prior, and p*
+    stays on the handle; with no point standing out of the plane (the handle hidden), every point is one."""
+    policy, batch = trained_prior_policy(radius)
+    points, labels = batch[OBS_POINT_CLOUD], batch[OBS_CONTACT_LABEL]
+    rotation = door_rotations(points)
+    normalized = policy._normalize(points, rotation)
+    depth = normalized[..., 0]
+    on_panel = (depth - depth.median(dim=1, keepdim=True).values).abs() < policy.config.contact_min_standoff
+    handle_grasp = contact_point_from_labels(points, labels)
+    near = (points - handle_grasp[:, None]).norm(
+        dim=-1
+    ) < 0.1  # panel points behind the handle, within the prior
+    panel = (on_panel & near).float().argmax(dim=1)
+    assert on_panel[torch.arange(4), panel].all() and near[torch.arange(4), panel].all()
+    scores = (labels - 5.0).scatter(1, panel[:, None], 0.0)
+    gated, candidates = policy._candidates(points, normalized, rotation, scores, None)
+    assert gated[on_panel].isneginf().all()
+    p_star = contact_point_from_scores(candidates, gated, "topk_mean", 8)
+    assert (p_star - handle_grasp).norm(dim=-1).max() < 0.01
+
+    flat = normalized.clone()  # the handle hidden: every point on the panel's plane
+    flat[..., 0] = depth.median(dim=1, keepdim=True).values
+    assert policy._out_of_panel(flat).all()
 
 
 def test_checkpoint_saved_before_the_contact_prior_loads_without_it(tmp_path):
@@ -962,6 +990,7 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"sparse_cloud_min_fraction": 0.0}, "sparse_cloud_min_fraction"),
         ({"vote_radius": -0.1}, "vote_radius"),
         ({"contact_prior_max_door_scale": 0.9}, "contact_prior_max_door_scale"),
+        ({"contact_min_standoff": 0.0}, "contact_min_standoff"),
         ({"vote_axes": "yy"}, "vote_axes"),
         ({"vote_axes": "w"}, "vote_axes"),
         ({"crop_box": [[0.0, 0.0, 0.0]]}, "crop_box"),

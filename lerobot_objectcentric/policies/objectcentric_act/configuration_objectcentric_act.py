@@ -77,6 +77,12 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             small and the prior's place lay 11 cm above the handle. With no candidate near that place, the
             candidates of every size from this one up to the first reading's are kept, each with its own cut
             allowed for, before p* falls back to the place. None = the first reading only.
+        contact_min_standoff: Least distance [m] a candidate for p* stands out of the panel's plane (the median
+            of the door cloud along the door's normal; an addition to the paper). A handle stands out of its
+            door: its labelled points 7.3-9.2 cm in the three random views measured. A PointNet seeing the door from a side no demonstration
+            shows marked points of the panel itself (a random draw, n7: all 19-22 confident points within 0.1
+            mm of the plane, the handle's 8.5-9.2 cm out of it, p* 23 cm off). Where no point stands that far
+            out (the handle hidden), every point stays a candidate. None = no such rule (the paper).
         contact_tracking: Carry p* through occlusions of the handle at inference (`contact_tracking`, an
             addition to the paper): hold the estimate with the most confident points while the door is still,
             move it with the gripper once the gripper has closed on it. With the camera behind the arm (arc
@@ -185,6 +191,7 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     contact_topk: int = 8
     contact_prior_radius: float | None = 0.08
     contact_prior_max_door_scale: float | None = 1.25
+    contact_min_standoff: float | None = 0.03
     contact_tracking: bool = True
     contact_confidence: float = 0.5
     tracking_grasp_width: float = 0.03
@@ -278,6 +285,10 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             raise ValueError(
                 "`contact_prior_max_door_scale` must be >= 1 (a door at least the training doors' size) or None, "
                 f"got {self.contact_prior_max_door_scale}."
+            )
+        if self.contact_min_standoff is not None and not self.contact_min_standoff > 0:
+            raise ValueError(
+                f"`contact_min_standoff` must be > 0 [m] or None, got {self.contact_min_standoff}."
             )
         if self.cloud_center not in CLOUD_CENTERS:
             raise ValueError(f"`cloud_center` must be one of {CLOUD_CENTERS}, got {self.cloud_center!r}.")

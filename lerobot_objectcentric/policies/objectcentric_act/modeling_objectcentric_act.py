@@ -319,22 +319,26 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         self, points: Tensor, normalized: Tensor, rotation: Tensor, scores: Tensor, votes: Tensor | None
     ) -> tuple[Tensor, Tensor]:
         """The scores (B, N) and base-frame points (B, N, 3) p* is taken from: the points moved to their votes
-        (`contact_votes`), those far from the training p* left out (`contact_prior_radius`, at the door size
-        read or, with none near, at any size down to `contact_prior_max_door_scale`'s)."""
+        (`contact_votes`), those on the panel left out (`contact_min_standoff`), and those far from the training
+        p* (`contact_prior_radius`, at the door size read or, with none near, at any size down to
+        `contact_prior_max_door_scale`'s)."""
         voted = self._voted_points(points, normalized, votes, rotation)
+        standing = self._out_of_panel(normalized)
+        scores = scores.masked_fill(~standing, -torch.inf)
         prior = self.model.reference_contact_point
         if self.config.contact_prior_radius is None or prior.isnan().any():
             return scores, voted
         factors = self._size_factors(normalized)
         aligned = to_cloud_frame(voted, points, normalized, rotation)  # each candidate from its own point
-        inside = self._near_prior(aligned, normalized, factors)
+        inside = standing & self._near_prior(aligned, normalized, factors)
         none = ~inside.any(dim=1, keepdim=True)
         if self.config.contact_prior_max_door_scale is not None and self._sized_by_width():
             # With no candidate near the place, the door may be cut along both axes, and then its size is only
             # bounded: from the largest door allowed for up to the size read (a cut only shortens an extent).
             low = factors.clamp_max(1.0 / self.config.contact_prior_max_door_scale)  # the largest door's
             for share in torch.linspace(0.0, 1.0, PRIOR_SIZE_STEPS).tolist():
-                inside = inside | (none & self._near_prior(aligned, normalized, low.lerp(factors, share)))
+                near = self._near_prior(aligned, normalized, low.lerp(factors, share))
+                inside = inside | (none & standing & near)
             none = ~inside.any(dim=1, keepdim=True)
         place = from_cloud_frame(prior / factors[:, None, None], points[:, :1], normalized[:, :1], rotation)
         return (
@@ -349,6 +353,17 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         if reference is None or reference.isnan():
             return normalized.new_ones(normalized.shape[0])
         return height_factors(normalized, reference, self.model.reference_door_width)
+
+    def _out_of_panel(self, normalized: Tensor) -> Tensor:
+        """Which points of the door clouds (B, N) may be the handle: those standing `contact_min_standoff` or
+        more out of the panel's plane, the median of the clouds along the door's normal (most points lie on
+        the panel); every point of a cloud with none (the handle hidden), and without `contact_min_standoff`."""
+        if self.config.contact_min_standoff is None:
+            return torch.ones_like(normalized[..., 0], dtype=torch.bool)
+        depth = normalized[..., 0]
+        standoff = (depth - depth.median(dim=1, keepdim=True).values).abs()
+        standing = standoff >= self.config.contact_min_standoff
+        return standing | ~standing.any(dim=1, keepdim=True)
 
     def _near_prior(self, aligned: Tensor, normalized: Tensor, factors: Tensor) -> Tensor:
         """Which candidates (`aligned` (B, N, 3), in the door frame of `normalized`) lie within
@@ -370,7 +385,9 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         (`geometry.cut_extents`); 0 without a reference size."""
         if not self._sized_by_width():
             return normalized.new_zeros(normalized.shape[0], 3)
-        return cut_extents(normalized, factors, self.model.reference_door_height, self.model.reference_door_width)
+        return cut_extents(
+            normalized, factors, self.model.reference_door_height, self.model.reference_door_width
+        )
 
     def _voted_points(
         self, points: Tensor, normalized: Tensor, votes: Tensor | None, rotation: Tensor

@@ -332,7 +332,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         aligned = to_cloud_frame(voted, points, normalized, rotation)  # each candidate from its own point
         inside = standing & self._near_prior(aligned, normalized, factors)
         none = ~inside.any(dim=1, keepdim=True)
-        if self.config.contact_prior_max_door_scale is not None and self._sized_by_width():
+        if self.config.contact_prior_max_door_scale is not None and none.any() and self._sized_by_width():
             # With no candidate near the place, the door may be cut along both axes, and then its size is only
             # bounded: from the largest door allowed for up to the size read (a cut only shortens an extent).
             low = factors.clamp_max(1.0 / self.config.contact_prior_max_door_scale)  # the largest door's

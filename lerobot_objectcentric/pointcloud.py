@@ -87,24 +87,61 @@ def occlude_spheres(
     Returns:
         (B, N, 3) clouds and (B, N) labels.
     """
+    _check_clouds(points, labels, min_visible)
+    if centres.shape != (points.shape[0], 3) or radii.shape != points.shape[:1]:
+        raise ValueError(
+            f"centres must be ({points.shape[0]}, 3) and radii ({points.shape[0]},), got "
+            f"{tuple(centres.shape)} and {tuple(radii.shape)}"
+        )
+    return _hide(points, labels, (points - centres[:, None]).norm(dim=-1) < radii[:, None], min_visible)
+
+
+def cut_clouds(
+    points: Tensor, labels: Tensor, normals: Tensor, offsets: Tensor, min_visible: int = 16
+) -> tuple[Tensor, Tensor]:
+    """Hides each cloud's points beyond planes, as the image's edge cuts a door seen only in part.
+
+    A training-time augmentation, like `occlude_spheres`: a point p of cloud `b` is hidden when
+    p . normals[b, k] > offsets[b, k] for some plane k, and hidden points are replaced by copies of the others
+    (torch's global generator). A cloud with fewer than `min_visible` points left is returned unchanged.
+
+    Args:
+        points: (B, N, 3) clouds [m]. labels: (B, N) per-point labels, carried with their points.
+        normals: (B, K, 3) unit normals of the planes, pointing to the hidden side.
+        offsets: (B, K) the planes' offsets [m] along their normals (+inf hides nothing).
+        min_visible: fewest points (>= 1) a cloud must keep to be cut.
+
+    Returns:
+        (B, N, 3) clouds and (B, N) labels.
+    """
+    _check_clouds(points, labels, min_visible)
+    batch = points.shape[0]
+    if normals.ndim != 3 or normals.shape[::2] != (batch, 3) or offsets.shape != normals.shape[:2]:
+        raise ValueError(
+            f"normals must be ({batch}, K, 3) and offsets ({batch}, K), got {tuple(normals.shape)} and "
+            f"{tuple(offsets.shape)}"
+        )
+    hidden = (points @ normals.mT > offsets[:, None]).any(dim=-1)  # (B, N)
+    return _hide(points, labels, hidden, min_visible)
+
+
+def _check_clouds(points: Tensor, labels: Tensor, min_visible: int) -> None:
     if points.ndim != 3 or points.shape[-1] != 3 or labels.shape != points.shape[:2]:
         raise ValueError(
             f"points must be (B, N, 3) and labels (B, N), got {tuple(points.shape)} and {tuple(labels.shape)}"
         )
     if min_visible < 1:
         raise ValueError(f"min_visible must be >= 1, got {min_visible}")
-    if centres.shape != (points.shape[0], 3) or radii.shape != points.shape[:1]:
-        raise ValueError(
-            f"centres must be ({points.shape[0]}, 3) and radii ({points.shape[0]},), got "
-            f"{tuple(centres.shape)} and {tuple(radii.shape)}"
-        )
-    hidden = (points - centres[:, None]).norm(dim=-1) < radii[:, None]  # (B, N)
-    hidden &= ((~hidden).sum(dim=1) >= min_visible)[:, None]
+
+
+def _hide(points: Tensor, labels: Tensor, hidden: Tensor, min_visible: int) -> tuple[Tensor, Tensor]:
+    """The clouds with their `hidden` (B, N) points replaced by random copies of the visible ones; a cloud
+    with fewer than `min_visible` visible points unchanged."""
+    hidden = hidden & ((~hidden).sum(dim=1) >= min_visible)[:, None]
     visible = (~hidden).to(points.dtype)
     copies = torch.multinomial(visible, points.shape[1], replacement=True)  # (B, N) visible indices
     own = torch.arange(points.shape[1], device=points.device).expand_as(copies)
-    index = torch.where(hidden, copies, own)
-    return _take(points, labels, index)
+    return _take(points, labels, torch.where(hidden, copies, own))
 
 
 def thin_clouds(points: Tensor, labels: Tensor, keep: Tensor) -> tuple[Tensor, Tensor]:

@@ -250,9 +250,13 @@ def test_vote_axes_take_the_votes_only_along_those_door_axes():
     assert (door(votes) - door(points)).abs()[..., [0, 2]].max() > 1e-2  # the votes did move x and z
 
 
-@pytest.mark.parametrize("augmentation", [{"occlusion_probability": 1.0}, {"sparse_cloud_probability": 1.0}])
+@pytest.mark.parametrize(
+    "augmentation",
+    [{"door_cut_probability": 1.0}, {"occlusion_probability": 1.0}, {"sparse_cloud_probability": 1.0}],
+)
 def test_cloud_augmentations_are_training_only(augmentation):
-    policy, preprocessor, _ = make_policy(**{"occlusion_probability": 0.0, **augmentation})
+    none = {"door_cut_probability": 0.0, "occlusion_probability": 0.0, "sparse_cloud_probability": 0.0}
+    policy, preprocessor, _ = make_policy(**{**none, **augmentation})
     batch = preprocessor(make_batch())
     policy.eval()
     torch.manual_seed(0)
@@ -264,6 +268,36 @@ def test_cloud_augmentations_are_training_only(augmentation):
     occluded = policy.forward(batch)[1]["segmentation_nll"]
     torch.manual_seed(1)
     assert policy.forward(batch)[1]["segmentation_nll"] != occluded
+
+
+def test_door_cuts_shorten_the_door_and_keep_the_handle():
+    """A cut removes at most `door_cut_max_fraction` of the door's width and height from one end of each, never
+    a point within `vote_radius` of the labelled p* along both axes; the box centre moves, the handle stays."""
+    policy, preprocessor, _ = make_policy(door_cut_max_fraction=0.9)  # deep enough to reach the handle
+    batch = preprocessor(make_batch(batch_size=8))
+    points, labels = batch[OBS_POINT_CLOUD], batch[OBS_CONTACT_LABEL]
+    rotation = door_rotations(points)
+    contact_point = modeling.contact_point_from_labels(points, labels)
+    applied = torch.arange(8) < 6
+    torch.manual_seed(0)
+    cut, cut_labels = policy._cut_door(points, labels, contact_point, rotation, applied)
+
+    def door(p: torch.Tensor) -> torch.Tensor:  # door-frame coordinates
+        return p @ rotation.mT
+
+    before, after = door(points), door(cut)
+    extent = before.amax(dim=1) - before.amin(dim=1)
+    removed = extent - (after.amax(dim=1) - after.amin(dim=1))
+    assert (removed[:, 1:] <= 0.9 * extent[:, 1:] + 1e-6).all()
+    assert (removed[:, 1:] > 0.01).any(dim=0).all()  # some cloud cut across its width, some across its height
+    assert torch.equal(cut[~applied], points[~applied]) and torch.equal(
+        cut_labels[~applied], labels[~applied]
+    )
+    near = ((before - door(contact_point[:, None])).abs()[..., 1:] < policy.config.vote_radius).all(dim=-1)
+    for b in range(8):  # every point near the handle is still in the cloud, with its label
+        kept = (points[b][near[b]][:, None] == cut[b][None]).all(dim=-1).any(dim=1)
+        assert kept.all()
+    assert torch.equal(cut_labels.amax(dim=1), labels.amax(dim=1))
 
 
 def test_cvae_loss_sends_no_gradient_into_the_pointnet():
@@ -771,7 +805,10 @@ def test_reference_contact_extent_is_the_running_mean_over_whole_training_clouds
     """Half the extent of the confident points along each door axis, averaged like the other references;
     clouds the augmentations changed (an occluded handle looks shorter) are left out."""
     policy, preprocessor, _ = make_policy(
-        contact_prior_radius=None, occlusion_probability=0.0, sparse_cloud_probability=0.0
+        contact_prior_radius=None,
+        door_cut_probability=0.0,
+        occlusion_probability=0.0,
+        sparse_cloud_probability=0.0,
     )
     certain_handle(policy, monkeypatch)
     first, second = preprocessor(make_batch(seed=0)), preprocessor(make_batch(seed=1))
@@ -984,6 +1021,8 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"tracking_attach_radius": -0.1}, "tracking_attach_radius"),
         ({"tracking_empty_width": 0.03}, r"tracking_empty_width. must be in \[0, tracking_grasp_width\)"),
         ({"n_action_steps": CHUNK + 1}, "n_action_steps"),
+        ({"door_cut_probability": -0.5}, "door_cut_probability"),
+        ({"door_cut_max_fraction": 1.0}, "door_cut_max_fraction"),
         ({"occlusion_probability": 1.5}, "occlusion_probability"),
         ({"occlusion_radius": (0.08, 0.03)}, "occlusion_radius"),
         ({"sparse_cloud_probability": -0.1}, "sparse_cloud_probability"),

@@ -6,7 +6,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lerobot_objectcentric.pointcloud import occlude_spheres, resample_points, thin_clouds
+from lerobot_objectcentric.pointcloud import cut_clouds, occlude_spheres, resample_points, thin_clouds
 
 
 @settings(max_examples=30, deadline=None)
@@ -107,6 +107,34 @@ def test_occlusion_bad_shapes_are_rejected():
         occlude_spheres(points, labels, torch.zeros(2, 3), torch.zeros(3))
     with pytest.raises(ValueError, match="min_visible"):
         occlude_spheres(points, labels, torch.zeros(2, 3), torch.zeros(2), min_visible=0)
+
+
+def test_cut_hides_the_points_beyond_the_planes_and_keeps_labels_with_their_points():
+    torch.manual_seed(0)
+    points = torch.rand(3, 200, 3)
+    labels = torch.arange(200.0).expand(3, 200)  # a label that names its point
+    normals = torch.nn.functional.normalize(torch.randn(3, 2, 3), dim=-1)
+    offsets = torch.tensor([[0.2, 0.3], [torch.inf, torch.inf], [-10.0, 0.0]])  # some / none / all hidden
+    seen, seen_labels = cut_clouds(points, labels, normals, offsets)
+    assert seen.shape == points.shape and seen_labels.shape == labels.shape
+    assert (seen[0] @ normals[0].T <= offsets[0]).all()
+    visible = (points[0] @ normals[0].T <= offsets[0]).all(dim=-1)
+    assert 0 < visible.sum() < 200
+    assert torch.equal(seen[0][visible], points[0][visible])  # visible points stay where they were
+    assert torch.equal(seen[1], points[1]) and torch.equal(seen[2], points[2])  # too few left: unchanged
+    torch.testing.assert_close(seen, points.gather(1, seen_labels.long()[..., None].expand(-1, -1, 3)))
+
+
+def test_cut_bad_shapes_are_rejected():
+    points, labels = torch.rand(2, 10, 3), torch.zeros(2, 10)
+    with pytest.raises(ValueError, match="labels"):
+        cut_clouds(points, labels[:, :5], torch.zeros(2, 1, 3), torch.zeros(2, 1))
+    with pytest.raises(ValueError, match="normals"):
+        cut_clouds(points, labels, torch.zeros(2, 3), torch.zeros(2, 1))
+    with pytest.raises(ValueError, match="offsets"):
+        cut_clouds(points, labels, torch.zeros(2, 1, 3), torch.zeros(2, 2))
+    with pytest.raises(ValueError, match="min_visible"):
+        cut_clouds(points, labels, torch.zeros(2, 1, 3), torch.zeros(2, 1), min_visible=0)
 
 
 @settings(max_examples=30, deadline=None)

@@ -114,6 +114,15 @@ class ObjectCentricACTConfig(PreTrainedConfig):
         vote_loss_weight: Weight of the mean vote error [m] in the total loss (100: an error in cm).
         vote_radius: Door points within this distance [m] of the labelled p* train the votes (the 12 cm bar and
             its posts around a grasp point up to 2 cm from the bar's middle).
+        door_cut_probability: Chance per training sample that the PointNet sees its door cloud cut as by the
+            image's edge (`pointcloud.cut_clouds`): one plane across the door's width and one across its height,
+            each from a random end, by a share of the cloud's extent drawn uniformly up to
+            `door_cut_max_fraction`, and never nearer to the labelled p* than `vote_radius` (the handle stays
+            whole). A cut moves the cloud's box centre, the origin the PointNet reads positions from; the
+            training doors are always whole, so without cuts its scores and votes learn where p* lies from that
+            centre, and a door cut in a new view moved the confident points and the votes 2-5 cm along the bar
+            (README). The CVAE and its frame keep the full cloud. 0 = off (the paper).
+        door_cut_max_fraction: Largest share of the cloud's extent along each door axis that a cut removes.
         occlusion_probability: Chance per training sample that the PointNet sees its door cloud with the points
             inside a random sphere removed (`pointcloud.occlude_spheres`), as an arm between camera and handle
             hides them; the CVAE and its frame keep the full cloud. 0 = off (the paper); 0.5 with `contact_votes`
@@ -203,6 +212,8 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     contact_extent_bound: bool = True
     vote_loss_weight: float = 100.0
     vote_radius: float = 0.12
+    door_cut_probability: float = 0.5
+    door_cut_max_fraction: float = 0.3
     occlusion_probability: float = 0.5
     occlusion_radius: tuple[float, float] = (0.03, 0.08)
     occlusion_spread: float = 0.06
@@ -315,6 +326,10 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             raise ValueError(
                 f"`vote_axes` must be distinct letters of {DOOR_AXES!r}, got {self.vote_axes!r}."
             )
+        if not 0.0 <= self.door_cut_probability <= 1.0:
+            raise ValueError(f"`door_cut_probability` must be in [0, 1], got {self.door_cut_probability}.")
+        if not 0.0 <= self.door_cut_max_fraction < 1.0:
+            raise ValueError(f"`door_cut_max_fraction` must be in [0, 1), got {self.door_cut_max_fraction}.")
         if not 0.0 <= self.occlusion_probability <= 1.0:
             raise ValueError(f"`occlusion_probability` must be in [0, 1], got {self.occlusion_probability}.")
         if not 0.0 <= self.sparse_cloud_probability <= 1.0:

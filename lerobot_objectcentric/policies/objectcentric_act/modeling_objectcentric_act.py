@@ -55,7 +55,7 @@ from lerobot_objectcentric.hub.model_card import ObjectCentricModelCardMixin
 from lerobot_objectcentric.hub.safety import VerifiedHubLoadMixin
 from lerobot_objectcentric.models.dp3_encoder import DP3Encoder
 from lerobot_objectcentric.models.pointnet import PointNetSegmentation, feature_transform_regularizer
-from lerobot_objectcentric.pointcloud import occlude_spheres, thin_clouds
+from lerobot_objectcentric.pointcloud import cut_clouds, occlude_spheres, thin_clouds
 from lerobot_objectcentric.policies.objectcentric_act.configuration_objectcentric_act import (
     DOOR_AXES,
     POSE_DIM,
@@ -508,7 +508,7 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             rotation: (B, 3, 3) their door rotations. normalized: `self._normalize(points, rotation)`, if known.
         """
         labelled_point = contact_point_from_labels(points, labels)
-        seen, seen_labels, whole = self._augment(points, labels, labelled_point)
+        seen, seen_labels, whole = self._augment(points, labels, labelled_point, rotation)
         if seen is not points or normalized is None:
             normalized = self._normalize(seen, rotation)
         log_probs, feature_transform, votes = self.model.segmentation(normalized)
@@ -565,17 +565,22 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         }
 
     def _augment(
-        self, points: Tensor, labels: Tensor, contact_point: Tensor
+        self, points: Tensor, labels: Tensor, contact_point: Tensor, rotation: Tensor
     ) -> tuple[Tensor, Tensor, Tensor]:
-        """The door cloud and labels the PointNet trains on (in training mode): with `occlusion_probability`, a
-        sphere near p* hidden (`occlude_spheres`); then with `sparse_cloud_probability`, thinned (`thin_clouds`).
-        Also (B,) True for the clouds left as they were."""
+        """The door cloud and labels the PointNet trains on (in training mode): with `door_cut_probability`, cut
+        across the door's width and height (`_cut_door`); with `occlusion_probability`, a sphere near p* hidden
+        (`occlude_spheres`); then with `sparse_cloud_probability`, thinned (`thin_clouds`). Also (B,) True for
+        the clouds left as they were."""
         config = self.config
         batch_size, num_points = points.shape[:2]
         device = points.device
         whole = torch.ones(batch_size, dtype=torch.bool, device=device)
         if not self.training:
             return points, labels, whole
+        if config.door_cut_probability > 0.0:
+            applied = torch.rand(batch_size, device=device) < config.door_cut_probability
+            points, labels = self._cut_door(points, labels, contact_point, rotation, applied)
+            whole &= ~applied
         if config.occlusion_probability > 0.0:
             spread = config.occlusion_spread * (2 * torch.rand(batch_size, 3, device=device) - 1)
             low, high = config.occlusion_radius
@@ -590,6 +595,24 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
             points, labels = thin_clouds(points, labels, torch.where(applied, keep, num_points))
             whole &= ~applied | (keep == num_points)
         return points, labels, whole
+
+    def _cut_door(
+        self, points: Tensor, labels: Tensor, contact_point: Tensor, rotation: Tensor, applied: Tensor
+    ) -> tuple[Tensor, Tensor]:
+        """The door clouds (B, N, 3) where `applied` (B,) cut by one plane across the door's width and one across
+        its height, each from a random end and by a random share of the cloud's extent up to
+        `door_cut_max_fraction`, but no nearer to the labelled `contact_point` (B, 3) than `vote_radius`."""
+        batch_size, device = points.shape[0], points.device
+        sides = torch.where(torch.rand(batch_size, 2, device=device) < 0.5, -1.0, 1.0)
+        normals = (
+            rotation[:, 1:] * sides[..., None]
+        )  # (B, 2, 3): the door's y and z axes, towards the cut end
+        depth = points @ normals.mT  # (B, N, 2)
+        end, start = depth.amax(dim=1), depth.amin(dim=1)
+        share = self.config.door_cut_max_fraction * torch.rand(batch_size, 2, device=device)
+        handle = (contact_point.unsqueeze(1) @ normals.mT).squeeze(1) + self.config.vote_radius
+        offsets = torch.maximum(end - share * (end - start), handle)
+        return cut_clouds(points, labels, normals, torch.where(applied[:, None], offsets, torch.inf))
 
     def _vote_error(self, votes: Tensor, points: Tensor, contact_point: Tensor) -> Tensor:
         """Mean distance [m] between p* and the votes of the points within `vote_radius` of it (any one frame:

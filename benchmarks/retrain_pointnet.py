@@ -1,8 +1,8 @@
 """Retrain only the PointNet of a trained `objectcentric_act` checkpoint, keeping its CVAE.
 
 The PointNet learns from its own loss only (no CVAE gradient reaches it, algorithm 3.1), so a new PointNet
-with other segmentation options (the vote head, the occlusion and the sparse-cloud augmentations: the
-defaults; the paper's PointNet with `--no-contact_votes --occlusion_probability=0
+with other segmentation options (the vote head, the door-cut, occlusion and sparse-cloud augmentations: the
+defaults; the paper's PointNet with `--no-contact_votes --door_cut_probability=0 --occlusion_probability=0
 --sparse_cloud_probability=0`) can be measured on the very CVAE that a benchmark evaluated, without the
 training-to-training variance of a full retraining. The optimiser, learning-rate schedule, batch size, steps
 and gradient clipping follow the checkpoint's own training config.
@@ -57,6 +57,7 @@ def main() -> None:
     parser.add_argument(
         "--contact_votes", action=argparse.BooleanOptionalAction, default=defaults.contact_votes
     )
+    parser.add_argument("--door_cut_probability", type=float, default=defaults.door_cut_probability)
     parser.add_argument("--occlusion_probability", type=float, default=defaults.occlusion_probability)
     parser.add_argument("--sparse_cloud_probability", type=float, default=defaults.sparse_cloud_probability)
     parser.add_argument("--seed", type=int, default=0)
@@ -73,6 +74,7 @@ def main() -> None:
     config = policy.config
     config.contact_votes, config.occlusion_probability = args.contact_votes, args.occlusion_probability
     config.sparse_cloud_probability = args.sparse_cloud_probability
+    config.door_cut_probability = args.door_cut_probability
     config.__post_init__()  # validate the new values
     policy.model.segmentation = PointNetSegmentation(
         widths=tuple(config.pointnet_widths),

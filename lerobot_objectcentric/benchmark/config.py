@@ -125,6 +125,7 @@ METHODS = {
             train_args=(
                 "--policy.use_object_frame=false",
                 "--policy.contact_votes=false",
+                "--policy.door_cut_probability=0",
                 "--policy.occlusion_probability=0",
                 "--policy.sparse_cloud_probability=0",
             ),

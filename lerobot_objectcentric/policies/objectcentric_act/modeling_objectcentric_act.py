@@ -604,9 +604,8 @@ class ObjectCentricACTPolicy(ObjectCentricModelCardMixin, VerifiedHubLoadMixin, 
         `door_cut_max_fraction`, but no nearer to the labelled `contact_point` (B, 3) than `vote_radius`."""
         batch_size, device = points.shape[0], points.device
         sides = torch.where(torch.rand(batch_size, 2, device=device) < 0.5, -1.0, 1.0)
-        normals = (
-            rotation[:, 1:] * sides[..., None]
-        )  # (B, 2, 3): the door's y and z axes, towards the cut end
+        # (B, 2, 3): the door's y (width) and z (height) axes, each pointing to the end it cuts from.
+        normals = rotation[:, 1:] * sides[..., None]
         depth = points @ normals.mT  # (B, N, 2)
         end, start = depth.amax(dim=1), depth.amin(dim=1)
         share = self.config.door_cut_max_fraction * torch.rand(batch_size, 2, device=device)

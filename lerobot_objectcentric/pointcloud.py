@@ -125,7 +125,7 @@ def cut_clouds(
     return _hide(points, labels, hidden, min_visible)
 
 
-def _check_clouds(points: Tensor, labels: Tensor, min_visible: int) -> None:
+def _check_clouds(points: Tensor, labels: Tensor, min_visible: int = 1) -> None:
     if points.ndim != 3 or points.shape[-1] != 3 or labels.shape != points.shape[:2]:
         raise ValueError(
             f"points must be (B, N, 3) and labels (B, N), got {tuple(points.shape)} and {tuple(labels.shape)}"
@@ -158,10 +158,7 @@ def thin_clouds(points: Tensor, labels: Tensor, keep: Tensor) -> tuple[Tensor, T
     Returns:
         (B, N, 3) clouds and (B, N) labels.
     """
-    if points.ndim != 3 or points.shape[-1] != 3 or labels.shape != points.shape[:2]:
-        raise ValueError(
-            f"points must be (B, N, 3) and labels (B, N), got {tuple(points.shape)} and {tuple(labels.shape)}"
-        )
+    _check_clouds(points, labels)
     batch, num = points.shape[:2]
     if keep.shape != (batch,) or keep.dtype.is_floating_point or not ((keep >= 1) & (keep <= num)).all():
         raise ValueError(f"keep must be ({batch},) integers in [1, {num}], got {keep.tolist()}")

@@ -87,7 +87,7 @@ def occlude_spheres(
     Returns:
         (B, N, 3) clouds and (B, N) labels.
     """
-    _check_clouds(points, labels, min_visible)
+    _check_clouds(points, labels)
     if centres.shape != (points.shape[0], 3) or radii.shape != points.shape[:1]:
         raise ValueError(
             f"centres must be ({points.shape[0]}, 3) and radii ({points.shape[0]},), got "
@@ -114,7 +114,7 @@ def cut_clouds(
     Returns:
         (B, N, 3) clouds and (B, N) labels.
     """
-    _check_clouds(points, labels, min_visible)
+    _check_clouds(points, labels)
     batch = points.shape[0]
     if normals.ndim != 3 or normals.shape[::2] != (batch, 3) or offsets.shape != normals.shape[:2]:
         raise ValueError(
@@ -125,18 +125,18 @@ def cut_clouds(
     return _hide(points, labels, hidden, min_visible)
 
 
-def _check_clouds(points: Tensor, labels: Tensor, min_visible: int = 1) -> None:
+def _check_clouds(points: Tensor, labels: Tensor) -> None:
     if points.ndim != 3 or points.shape[-1] != 3 or labels.shape != points.shape[:2]:
         raise ValueError(
             f"points must be (B, N, 3) and labels (B, N), got {tuple(points.shape)} and {tuple(labels.shape)}"
         )
-    if min_visible < 1:
-        raise ValueError(f"min_visible must be >= 1, got {min_visible}")
 
 
 def _hide(points: Tensor, labels: Tensor, hidden: Tensor, min_visible: int) -> tuple[Tensor, Tensor]:
     """The clouds with their `hidden` (B, N) points replaced by random copies of the visible ones; a cloud
     with fewer than `min_visible` visible points unchanged."""
+    if min_visible < 1:
+        raise ValueError(f"min_visible must be >= 1, got {min_visible}")
     hidden = hidden & ((~hidden).sum(dim=1) >= min_visible)[:, None]
     visible = (~hidden).to(points.dtype)
     copies = torch.multinomial(visible, points.shape[1], replacement=True)  # (B, N) visible indices

@@ -41,7 +41,8 @@ class DoorSceneConfig:
     observations (oracle ablation only).
     Door cloud: `cloud_source` "mask" (the renderer's segmentation, the default) or "crop" (as a real robot: the
     depth inside the crop box `crop_box_low` / `crop_box_high` [m, base frame; unset: the default that holds the
-    door of every knob setting], the arm removed by its self-filter with `self_filter_margin` [m]);
+    door of every knob setting], the arm removed by its self-filter with `self_filter_margin` [m], and what lies
+    more than `crop_behind_face` [m] behind the door's face as the camera sees it, null: nothing);
     `depth_noise` "none" or "realsense_d435" (a stereo RGB-D camera's errors and holes on the depth of both
     clouds and the depth image; `gym_door.depth_noise`). `obs_joint_positions` adds the arm's joints and pad
     distance, `obs_depth` the metric depth image the clouds come from (the `objectcentric_depth_to_cloud`
@@ -78,6 +79,7 @@ class DoorSceneConfig:
     crop_box_low: list[float] | None = None
     crop_box_high: list[float] | None = None
     self_filter_margin: float = 0.02
+    crop_behind_face: float | None = 0.04
     obs_joint_positions: bool = False
     obs_depth: bool = False
     # Rendering (videos)
@@ -95,6 +97,7 @@ class DoorSceneConfig:
             self.crop_box_high or tuple(sensing.CROP_BOX_HIGH),
         )
         self_filter.validate_margin(self.self_filter_margin)
+        sensing.validate_behind_face(self.crop_behind_face)
         variations.validate_fps(self.fps)
         variations.resolve_placement(self.variation, self.door_xy, self.door_yaw_deg)
         variations.validate_door_scale(self.door_scale)
@@ -136,6 +139,7 @@ class DoorSceneConfig:
             "cloud_source": self.cloud_source,
             "depth_noise": self.depth_noise,
             "self_filter_margin": self.self_filter_margin,
+            "crop_behind_face": self.crop_behind_face,
             "obs_joint_positions": self.obs_joint_positions,
             "obs_depth": self.obs_depth,
         }

@@ -15,6 +15,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from gym_door.panel_face import panel_normal
+
 POSE_DIM = 10
 # Fewest points for which a bounding box of a door cloud means anything.
 MIN_DOOR_POINTS = 10
@@ -23,13 +25,6 @@ MIN_DOOR_HEIGHT = 0.05
 # What `normalize_cloud` centres a cloud on (see `cloud_centers`).
 CLOUD_CENTERS = ("box", "centroid")
 _WORLD_UP = np.array([0.0, 0.0, 1.0])
-# Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
-_FACE_SLAB_WIDTH = 0.01
-_MAX_REFINEMENTS = 10
-# Shortest tail [m] beyond the panel face that counts as the handle: longer than a panel is thick (1-4 cm,
-# which a seen free edge adds behind the face), shorter than a bar sticks out (8-10 cm). With no tail this
-# long the handle is out of view and cannot sign the normal.
-_MIN_HANDLE_TAIL = 0.05
 
 
 def matrix_to_rot6d(matrix: Tensor) -> Tensor:
@@ -292,44 +287,6 @@ def _validate_door_cloud(points: np.ndarray) -> np.ndarray:
     return points
 
 
-def _towards_handle(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """`normal` signed to point from the bulk of the points (the panel) to their far tail (the handle).
-
-    With no tail of `_MIN_HANDLE_TAIL` on either side (the arm hides the handle), it points towards the
-    robot's base at the origin instead: the face that carries the handle is the one the robot opens.
-    """
-    projection = points @ normal
-    median = np.median(projection)
-    ahead, behind = projection.max() - median, median - projection.min()
-    if max(ahead, behind) < _MIN_HANDLE_TAIL:
-        return normal if points.mean(axis=0) @ normal <= 0.0 else -normal
-    return normal if ahead >= behind else -normal
-
-
-def _panel_normal(footprint: np.ndarray) -> np.ndarray:
-    """Unit normal (2,) of the door panel in the floor plane, pointing to the handle side.
-
-    Start from the principal axis of the footprint, then fit the densest slab of the footprint across
-    the current axis again until the slab stops changing: the slab converges onto the panel face, so the
-    handle and any partially seen edge or back face stop pulling the fit.
-    """
-    direction = np.linalg.svd(footprint - footprint.mean(axis=0), full_matrices=False)[2][0]
-    previous = None
-    for _ in range(_MAX_REFINEMENTS):
-        normal = _towards_handle(footprint, np.array([-direction[1], direction[0]]))
-        across = footprint @ normal
-        order = np.argsort(across, kind="stable")
-        ends = np.searchsorted(across[order], across[order] + _FACE_SLAB_WIDTH, side="right")
-        first = int(np.argmax(ends - np.arange(len(order))))
-        members = np.sort(order[first : ends[first]])
-        if len(members) < 3 or (previous is not None and np.array_equal(members, previous)):
-            break
-        slab = footprint[members]
-        direction = np.linalg.svd(slab - slab.mean(axis=0), full_matrices=False)[2][0]
-        previous = members
-    return _towards_handle(footprint, np.array([-direction[1], direction[0]]))
-
-
 def door_rotation_from_points(points: np.ndarray) -> np.ndarray:
     """Door frame `R_door` (columns X, Y, Z in the base frame) from the door cloud.
 
@@ -366,7 +323,7 @@ def door_rotation_from_points(points: np.ndarray) -> np.ndarray:
         ValueError: for a wrong shape, an empty or too small cloud, NaN/inf, or a collinear cloud.
     """
     points = _validate_door_cloud(points)
-    normal = _panel_normal(points[:, :2])
+    normal = panel_normal(points[:, :2])
     x_axis = np.array([normal[0], normal[1], 0.0])
     y_axis = np.cross(_WORLD_UP, x_axis)
     return np.stack([x_axis, y_axis, _WORLD_UP], axis=1)

@@ -18,8 +18,10 @@ from gym_door import scene, sensing
 from gym_door import variations as v
 from gym_door.env import DoorEnv
 from gym_door.expert import DoorExpert
+from gym_door.panel_face import points_behind_face
 from gym_door.self_filter import DEFAULT_MARGIN, SelfFilter, hull_planes
 from lerobot_objectcentric.env_config import DoorEnv as DoorEnvConfig
+from lerobot_objectcentric.geometry import door_rotation_from_points
 from lerobot_objectcentric.processor_depth_to_cloud import DepthToCloudProcessorStep
 
 MAX_COVERED_ANGLE = np.deg2rad(60.0)  # the default crop box holds the door this far open (expert: 45 deg)
@@ -251,6 +253,8 @@ def test_processor_step_config_round_trips_and_rejects_bad_calibration():
         ("crop_box_low", (0.0, 0.0), "crop_box_low"),
         ("crop_box_high", (0.0, 0.0, -1.0), "crop_box_low=.* must be below crop_box_high"),
         ("self_filter_margin", -0.01, "self_filter_margin"),
+        ("crop_behind_face", 0.0, "crop_behind_face"),
+        ("crop_behind_face", float("nan"), "crop_behind_face"),
     ],
 )
 def test_sensing_knob_errors_name_the_knob(knob, value, match):
@@ -273,6 +277,84 @@ def test_env_config_passes_the_sensing_knobs():
     assert kwargs["cloud_source"] == "crop" and kwargs["depth_noise"] == "realsense_d435"
     assert kwargs["crop_box_low"] == (0.0, -0.7, 0.05) and "crop_box_high" not in kwargs
     assert kwargs["self_filter_margin"] == DEFAULT_MARGIN
+    assert kwargs["crop_behind_face"] == sensing.BEHIND_FACE_DEPTH
+    assert DoorEnvConfig(crop_behind_face=None).gym_kwargs["crop_behind_face"] is None
     assert config.features["joint_positions"].shape == (8,)
     assert config.features["depth"].shape == (128, 128)
     assert config.features_map["depth"] == "observation.depth"
+
+
+def _opened_door_with_frame(
+    rng, angle: float, yaw: float, offset
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A door's front face (0.455 x 0.8 m, hinge at y = 0.2275), its handle bar 8 cm in front near the free edge,
+    and the static frame (two posts, a header) in the closed panel's plane, the panel opened by `angle` towards
+    the camera side (-x) and the whole turned by `yaw` about the vertical and moved by `offset`.
+    Returns the panel + handle points, the frame's points and the handle-side normal, base frame."""
+    hinge = np.array([0.0, 0.2275, 0.0])
+    panel = np.column_stack(
+        [np.zeros(4000), rng.uniform(-0.2275, 0.2275, 4000), rng.uniform(0.05, 0.85, 4000)]
+    )
+    handle = np.column_stack(
+        [np.full(120, -0.08), rng.uniform(-0.2, -0.08, 120), 0.45 + rng.uniform(-0.012, 0.012, 120)]
+    )
+    posts = [
+        np.column_stack([np.full(600, -0.02), y + rng.uniform(-0.02, 0.02, 600), rng.uniform(0.0, 0.92, 600)])
+        for y in (-0.2525, 0.2525)
+    ]
+    header = np.column_stack(
+        [np.full(600, -0.02), rng.uniform(-0.2725, 0.2725, 600), rng.uniform(0.88, 0.92, 600)]
+    )
+    swing = rotation_about_z(-angle)  # the free edge (-y) comes towards -x
+    door = (np.concatenate([panel, handle]) - hinge) @ swing.T + hinge
+    frame = np.concatenate([*posts, header])
+    turn, shift = rotation_about_z(yaw), np.asarray(offset)
+    normal = turn @ swing @ np.array([-1.0, 0.0, 0.0])
+    return door @ turn.T + shift, frame @ turn.T + shift, normal
+
+
+def rotation_about_z(angle: float) -> np.ndarray:
+    c_, s_ = np.cos(angle), np.sin(angle)
+    return np.array([[c_, -s_, 0.0], [s_, c_, 0.0], [0.0, 0.0, 1.0]])
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    angle_deg=st.floats(0.0, 60.0),
+    yaw=st.floats(-np.pi, np.pi),
+    offset=st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.just(0.0)),
+)
+def test_behind_face_cut_keeps_the_door_and_drops_the_frame_behind_it(seed, angle_deg, yaw, offset):
+    """With the camera in front of the door (on the handle's side), the cut keeps every point of the panel and
+    the handle and drops every frame point more than the depth behind the face; from behind, it drops the
+    handle instead (a camera only sees the faces turned towards it)."""
+    rng = np.random.default_rng(seed)
+    door, frame, normal = _opened_door_with_frame(rng, np.deg2rad(angle_deg), yaw, offset)
+    points = np.concatenate([door, frame])
+    face = np.median(points[:, :2] @ normal[:2])
+    camera = door.mean(axis=0) + 1.5 * normal + np.array([0.0, 0.0, 0.6])
+    cut = points_behind_face(points, camera, sensing.BEHIND_FACE_DEPTH)
+    assert not cut[: len(door)].any()
+    depth_behind = face - frame[:, :2] @ normal[:2]
+    frame_cut = cut[len(door) :]
+    assert frame_cut[depth_behind > sensing.BEHIND_FACE_DEPTH + 0.01].all()
+    assert not frame_cut[depth_behind < sensing.BEHIND_FACE_DEPTH - 0.01].any()
+    behind = points_behind_face(door, door.mean(axis=0) - 1.5 * normal, sensing.BEHIND_FACE_DEPTH)
+    assert behind[-120:].all() and not behind[:-120].any()
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 20.0, 45.0])
+def test_crop_cloud_of_an_opened_door_keeps_the_door_frame_signed_by_the_handle(angle_deg):
+    """The crop cloud of the door opened as far as the expert opens it gives the policy's door frame the same
+    handle-side normal as the exact mask cloud: the door frame behind the panel is cut away."""
+    rotations = {}
+    for source in ("mask", "crop"):
+        env = DoorEnv(obs_type="clouds", cloud_source=source, placement_noise=False)
+        env.reset(seed=0)
+        env.set_door_angle(np.deg2rad(angle_deg))
+        obs, _ = env._observe(ik_clamped=False)
+        rotations[source] = door_rotation_from_points(obs["point_cloud"])
+        env.close()
+    cos = rotations["mask"][:, 0] @ rotations["crop"][:, 0]
+    assert cos > np.cos(np.deg2rad(3.0))

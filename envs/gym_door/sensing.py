@@ -3,7 +3,7 @@
 One implementation for the simulator and a real camera: the env deprojects its rendered depth with
 `deproject` (a MuJoCo camera's intrinsics from `mujoco_intrinsics`), and `cloud_source="crop"` makes the
 door cloud with `crop_door_points` (crop box, floor cut, the robot's own points removed by
-`gym_door.self_filter`), the same functions the `objectcentric_depth_to_cloud` processor step runs on a real
+`gym_door.self_filter`, what lies behind the door's face cut by `gym_door.panel_face`), the same functions the `objectcentric_depth_to_cloud` processor step runs on a real
 camera's frames.
 """
 
@@ -14,6 +14,7 @@ import fpsample
 import numpy as np
 
 from gym_door.constants import DEPTH_ENCODING_MAX
+from gym_door.panel_face import points_behind_face
 
 FPS_TREE_HEIGHT = 5  # k-d tree height of the bucket FPS (buckets of 32 points; fastest for 2-8k points)
 CONTACT_RADIUS = 0.03  # [m] points this close to the grasp point are labelled 1
@@ -27,6 +28,10 @@ SCENE_BOX_HIGH = np.array([1.4, 1.0, 1.4])
 # and > 4 sigma of the D435 model's depth error on the floor there.
 CROP_BOX_LOW = np.array([-0.10, -0.80, 0.03])
 CROP_BOX_HIGH = np.array([1.05, 0.52, 1.05])
+# [m] `crop_behind_face`: points this far behind the door's face (from the camera) are cut. Thicker than the
+# thickest panel of the knob ranges (2.4 cm) plus depth noise, thinner than the 5 cm tail that signs the door
+# frame's normal (`panel_face.MIN_HANDLE_TAIL`), so what stays behind the face can never flip it.
+BEHIND_FACE_DEPTH = 0.04
 
 
 CLOUD_SOURCES = ("mask", "crop")  # the `cloud_source` knob: the renderer's segmentation, or as a real robot
@@ -135,17 +140,33 @@ def in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     return (x >= low[0]) & (x <= high[0]) & (y >= low[1]) & (y <= high[1]) & (z >= low[2]) & (z <= high[2])
 
 
+def validate_behind_face(depth: float | None) -> float | None:
+    """`crop_behind_face` checked: > 0 [m], or None (no cut)."""
+    if depth is not None and not (np.isfinite(depth) and depth > 0):
+        raise ValueError(
+            f"crop_behind_face={depth!r} must be > 0 [m], or None to keep what lies behind the door."
+        )
+    return depth
+
+
 def crop_door_points(
     points: np.ndarray,
     box_low: np.ndarray,
     box_high: np.ndarray,
     is_robot: Callable[[np.ndarray], np.ndarray],
+    camera_position: np.ndarray,
+    behind_face: float | None = BEHIND_FACE_DEPTH,
 ) -> np.ndarray:
     """The door cloud of `cloud_source="crop"` before sampling: the points (N, 3) [m, base frame] inside the crop
     box [box_low, box_high] (whose floor is its low z) that `is_robot` (a placed `SelfFilter.contains`) does
-    not claim. Whatever else is in the box (the door frame) stays."""
+    not claim, less those more than `behind_face` [m] behind the door's face as seen from `camera_position`
+    (3,) (`panel_face.points_behind_face`: the door frame behind an opened panel; None keeps them). Whatever else is in
+    the box (the door frame in the panel's plane) stays."""
     points = points[in_box(points, box_low, box_high)]
-    return points[~is_robot(points)]
+    points = points[~is_robot(points)]
+    if behind_face is None:
+        return points
+    return points[~points_behind_face(points, camera_position, behind_face)]
 
 
 def door_points_from_depth(
@@ -156,12 +177,18 @@ def door_points_from_depth(
     box_low: np.ndarray,
     box_high: np.ndarray,
     is_robot: Callable[[np.ndarray], np.ndarray],
+    behind_face: float | None = BEHIND_FACE_DEPTH,
 ) -> np.ndarray:
     """`crop_door_points` of a depth image's valid pixels (depth > 0, a camera's holes are 0); arguments as
     `deproject`. Returns (M, 3) float64 [m] in the base frame."""
     valid = np.isfinite(depth) & (depth > 0)
     return crop_door_points(
-        deproject(depth, intrinsics, cam_pos, cam_rot, mask=valid), box_low, box_high, is_robot
+        deproject(depth, intrinsics, cam_pos, cam_rot, mask=valid),
+        box_low,
+        box_high,
+        is_robot,
+        cam_pos,
+        behind_face,
     )
 
 

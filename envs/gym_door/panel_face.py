@@ -1,0 +1,106 @@
+"""The door panel's face in a cloud (pure numpy): its normal on the floor plane, and the points behind it.
+
+The policy's door frame (`lerobot_objectcentric.geometry.door_rotation_from_points`) and the env's `crop` sensing
+both fit the face this way, so they cannot disagree about where the panel is.
+"""
+
+import numpy as np
+
+# Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
+FACE_SLAB_WIDTH = 0.01
+MAX_REFINEMENTS = 10
+# Shortest tail [m] beyond the panel face that counts as the handle: longer than a panel is thick (1-4 cm,
+# which a seen free edge adds behind the face), shorter than a bar sticks out (8-10 cm). With no tail this
+# long the handle is out of view and cannot sign the normal.
+MIN_HANDLE_TAIL = 0.05
+# The search for the largest face (`face_normal`): directions 5 deg apart, on a quarter of the points.
+FACE_DIRECTIONS = 36
+FACE_SEARCH_STRIDE = 4
+
+
+def towards_handle(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """`normal` signed to point from the bulk of the points (the panel) to their far tail (the handle).
+
+    With no tail of `MIN_HANDLE_TAIL` on either side (the arm hides the handle), it points towards the
+    robot's base at the origin instead: the face that carries the handle is the one the robot opens.
+    """
+    projection = points @ normal
+    median = np.median(projection)
+    ahead, behind = projection.max() - median, median - projection.min()
+    if max(ahead, behind) < MIN_HANDLE_TAIL:
+        return normal if points.mean(axis=0) @ normal <= 0.0 else -normal
+    return normal if ahead >= behind else -normal
+
+
+def densest_slab(footprint: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Sorted indices of the footprint's points (N, 2) in the densest slab `FACE_SLAB_WIDTH` wide across
+    `normal` (2,)."""
+    across = footprint @ normal
+    order = np.argsort(across, kind="stable")
+    ends = np.searchsorted(across[order], across[order] + FACE_SLAB_WIDTH, side="right")
+    first = int(np.argmax(ends - np.arange(len(order))))
+    return np.sort(order[first : ends[first]])
+
+
+def refine_face(footprint: np.ndarray, direction: np.ndarray, sign=towards_handle) -> np.ndarray:
+    """The face's direction (2,) along the floor, refined from `direction`: fit the densest slab across it
+    again until the slab stops changing, so the slab converges onto the face. `sign` orients each normal
+    before its slab is taken (the slab's tie-breaking follows it)."""
+    previous = None
+    for _ in range(MAX_REFINEMENTS):
+        members = densest_slab(footprint, sign(footprint, np.array([-direction[1], direction[0]])))
+        if len(members) < 3 or (previous is not None and np.array_equal(members, previous)):
+            break
+        slab = footprint[members]
+        direction = np.linalg.svd(slab - slab.mean(axis=0), full_matrices=False)[2][0]
+        previous = members
+    return direction
+
+
+def panel_normal(footprint: np.ndarray) -> np.ndarray:
+    """Unit normal (2,) of the door panel in the floor plane, pointing to the handle side (`towards_handle`).
+
+    Start from the principal axis of the footprint (N, 2) and refine it on the densest slab (`refine_face`):
+    the handle and any partially seen edge or back face stop pulling the fit.
+    """
+    direction = np.linalg.svd(footprint - footprint.mean(axis=0), full_matrices=False)[2][0]
+    direction = refine_face(footprint, direction)
+    return towards_handle(footprint, np.array([-direction[1], direction[0]]))
+
+
+def face_normal(footprint: np.ndarray) -> np.ndarray:
+    """Unit normal (2,) of the largest face in the floor plane, unsigned, robust to a second face beside it.
+
+    The principal axis that `panel_normal` starts from lies between two faces of similar extent (an opened
+    panel and the door frame it swung out of), and the slab refinement can settle there. Here the start is the
+    direction, of `FACE_DIRECTIONS` evenly spaced, whose densest slab holds the most points (a Hough transform
+    of the footprint's lines, on every `FACE_SEARCH_STRIDE`-th point), then refined as `panel_normal` does.
+    """
+    sample = footprint[::FACE_SEARCH_STRIDE]
+    angles = np.linspace(0.0, np.pi, FACE_DIRECTIONS, endpoint=False)
+    directions = np.column_stack([np.cos(angles), np.sin(angles)])
+    counts = [len(densest_slab(sample, np.array([-d[1], d[0]]))) for d in directions]
+    direction = refine_face(footprint, directions[int(np.argmax(counts))], sign=lambda _, normal: normal)
+    return np.array([-direction[1], direction[0]])
+
+
+def points_behind_face(points: np.ndarray, camera_position: np.ndarray, depth: float) -> np.ndarray:
+    """Which points (N, 3) [m] lie more than `depth` [m] behind the panel's face as the camera sees it: (N,) bool.
+
+    A camera only sees faces turned towards it, so the face's normal is signed towards the camera, and needs
+    no handle. The face is the median of the points along the normal (most points lie on the panel). Behind an
+    opened panel the static door frame (its posts and header) swings out of the panel's plane; left in the cloud
+    it moves the cloud's box by up to half the panel's width and outreaches the handle in front, so that the
+    policy's door frame (`towards_handle`) flips. A panel is at most 2.4 cm thick in the door world's range and
+    a handle stands in front of it, so neither is cut at the default depth (`sensing.BEHIND_FACE_DEPTH`).
+    Fewer than 3 points (no face to fit): none.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    if len(points) < 3:
+        return np.zeros(len(points), dtype=bool)
+    normal = face_normal(points[:, :2])
+    across = points[:, :2] @ normal
+    face = np.median(across)
+    if np.asarray(camera_position, dtype=np.float64)[:2] @ normal < face:
+        across, face = -across, -face  # signed towards the camera
+    return across < face - depth

@@ -1,5 +1,11 @@
-"""Presets, methods and arguments of `lerobot-door-benchmark` (see `run` for what it runs)."""
+"""Presets, methods and arguments of `lerobot-door-benchmark` (see `run` for what it runs).
 
+Two env types: the door (`--env.type=door`, the default; the table's columns are door variations, one set of
+demos and one training per method and seed) and MetaWorld (`--env.type=metaworld_pointcloud`; the columns are
+MetaWorld tasks, each with its own demos, trainings and evaluation in its own folder `<output_dir>/<task>/`).
+"""
+
+import dataclasses
 import json
 import os
 from dataclasses import dataclass, field
@@ -13,15 +19,26 @@ from lerobot_objectcentric.benchmark.launchers import LAUNCHERS, SlurmConfig
 from lerobot_objectcentric.benchmark.paths import CONFIG_DIR
 from lerobot_objectcentric.env_args import changed_knobs, env_flag, knob_folder_part
 from lerobot_objectcentric.env_config import DoorEnv
+from lerobot_objectcentric.metaworld import tasks as metaworld_tasks
+from lerobot_objectcentric.metaworld.config import MetaworldPointcloudEnvConfig
 from lerobot_objectcentric.precision import has_native_bfloat16
 
 # The arm of the demonstrations (`lerobot-door-record`'s default): every method trains on it.
 TRAIN_ROBOT = "panda"
+METAWORLD = "metaworld_pointcloud"
+ENV_TYPES = ("door", METAWORLD)
+METAWORLD_ROBOT = "sawyer"  # MetaWorld's one arm
 # Door knobs the benchmark sets itself, with the argument that sets each instead of `--env.<knob>`.
 SET_BY_THE_BENCHMARK = {
     "variation": "--variations (demos are recorded on variation 1)",
     "obs_type": "each method's (methods' obs_type)",
     "robot": "--eval_robots (every method trains on the Panda)",
+    "episode_length": "the preset's (episode_length, eval_episode_length)",
+}
+# MetaWorld knobs the benchmark sets itself.
+SET_BY_THE_BENCHMARK_METAWORLD = {
+    "task": "--tasks (each task its own demos, trainings and evaluations)",
+    "obs_type": "each method's (methods' obs_type)",
     "episode_length": "the preset's (episode_length, eval_episode_length)",
 }
 # Fields the door env derives from its knobs (never passed as flags).
@@ -89,6 +106,18 @@ PRESETS = {
     ),
 }  # fmt: skip
 
+# Preset fields that differ on another env type than the door's (the door's presets are those above).
+ENV_PRESETS: dict[str, dict[str, dict]] = {
+    METAWORLD: {
+        # MetaWorld's standard protocol: 50 evaluation episodes per task, run one env at a time here.
+        "cpu": {"eval_episodes": 50, "eval_batch_size": 1},
+        "paper": {"eval_episodes": 50},
+        # The scripted policies take 53-125 steps and the recorder ends an episode 10 steps after success:
+        # the env's own limit (500) for the demos; the evaluation episode stays short.
+        "tiny": {"episode_length": None},
+    },
+}
+
 
 @dataclass(frozen=True)
 class Method:
@@ -144,6 +173,19 @@ METHODS = {
     )
 }
 
+# Extra `lerobot-train` flags per env type and method. On MetaWorld ours fits its frame with the general
+# object rule (docs/metaworld.md, *Object frame*), as the measured runs were trained; the base-frame ablation
+# uses no frame, and act and dp3 have none.
+ENV_TRAIN_ARGS: dict[str, dict[str, tuple[str, ...]]] = {
+    METAWORLD: {"objectcentric_act": ("--policy.object_frame=object",)},
+}
+# Methods an env type cannot run, and why.
+UNSUPPORTED_METHODS: dict[str, dict[str, str]] = {
+    METAWORLD: {
+        "objectcentric_act_oracle_contact": "its oracle contact needs --env.obs_contact_label, a door env knob",
+    },
+}
+
 
 @dataclass
 class BenchmarkConfig:
@@ -151,16 +193,23 @@ class BenchmarkConfig:
 
     Args:
         preset: "cpu" (this 2-core machine, a few hours), "paper" (the paper's scale, for a GPU) or "tiny".
-        output_dir: Results folder; defaults to `outputs/benchmark/<preset>`. Rerunning reuses its content.
-        policies: Methods to run (default all): act, dp3, objectcentric_act, objectcentric_act_base_frame,
-            objectcentric_act_oracle_contact.
+            On MetaWorld a preset evaluates 50 episodes per task (`ENV_PRESETS`).
+        output_dir: Results folder; defaults to `outputs/benchmark/<preset>` (MetaWorld:
+            `outputs/benchmark/metaworld_<preset>`). Rerunning reuses its content.
+        policies: Methods to run (default all the env type runs): act, dp3, objectcentric_act,
+            objectcentric_act_base_frame, objectcentric_act_oracle_contact (the door's only).
         seeds: Training seeds; default the preset's.
-        variations: Door variations to evaluate on.
+        variations: Door variations to evaluate on (default 1-4); the door's only.
+        tasks: MetaWorld tasks (`--env.type=metaworld_pointcloud`; default the five of `metaworld.tasks`): each
+            gets its own demos, trainings and evaluation (MetaWorld's own placement randomisation), in
+            `<output_dir>/<task>/`.
         eval_robots: Arms the checkpoints are evaluated with (`--env.robot`), e.g. `[panda,ur5e]`; every
             method trains on Panda demonstrations only, so another arm measures cross-embodiment transfer
-            (same variations, seeds and episodes, no retraining). Must include panda (Table 4-1).
+            (same variations, seeds and episodes, no retraining). Must include panda (Table 4-1). MetaWorld
+            has one arm, the Sawyer (the default there).
         device: Torch device; default the preset's.
-        dataset_root: Use (or record into) this dataset instead of `<output_dir>/dataset`.
+        dataset_root: Use (or record into) this dataset instead of `<output_dir>/dataset`; on MetaWorld a
+            folder of one dataset per task, `<dataset_root>/<task>`.
         config_dir: Folder of the `<policy>_<preset>.json` training configs.
         configs: Config-file suffix, default the preset's; e.g. `--preset=tiny --configs=paper` trains the
             paper-size networks for a few steps, to time their inference on this machine.
@@ -179,20 +228,22 @@ class BenchmarkConfig:
             a CPU, float16 on CUDA); the evaluations run in float32 (`--policy.use_amp=false`). Refused on a
             CPU without bfloat16 units (AMX or AVX-512 BF16), which emulates it far slower than float32. On
             the Intel Xeon (AMX) it trained ACT 1.5x and DP3 1.3x faster (docs/benchmark.md).
-        env: The door env every command uses (`--env.<knob>`, as in `lerobot-eval`; `--env.type=door`): each
-            knob set to other than the door env's default reaches the recorder (demos and held-out demos),
-            every `lerobot-eval` and the speed measurement, so every method trains and is evaluated on the
-            same sensing, e.g. `--env.cloud_source=crop --env.depth_noise=realsense_d435` (ACT's depth image,
-            DP3's scene cloud and our door cloud all from the noisy depth). The benchmark sets `variation`,
-            `obs_type`, `robot` and `episode_length` itself (`SET_BY_THE_BENCHMARK`).
+        env: The env every command uses (`--env.type=door`, the default, or `--env.type=metaworld_pointcloud`;
+            `--env.<knob>`, as in `lerobot-eval`): each knob set to other than the env's default reaches the
+            recorder (demos and held-out demos), every `lerobot-eval` and the speed measurement, so every
+            method trains and is evaluated on the same setting, e.g. `--env.cloud_source=crop
+            --env.depth_noise=realsense_d435` (ACT's depth image, DP3's scene cloud and our door cloud all from
+            the noisy depth). The benchmark sets `variation`, `obs_type`, `robot` and `episode_length` itself
+            (`SET_BY_THE_BENCHMARK`; MetaWorld: `task`, `obs_type`, `episode_length`).
     """
 
     preset: str = "cpu"
     output_dir: str | None = None
-    policies: list[str] = field(default_factory=lambda: list(METHODS))
+    policies: list[str] | None = None
     seeds: list[int] | None = None
-    variations: list[int] = field(default_factory=lambda: [1, 2, 3, 4])
-    eval_robots: list[str] = field(default_factory=lambda: [TRAIN_ROBOT])
+    variations: list[int] | None = None
+    tasks: list[str] | None = None
+    eval_robots: list[str] | None = None
     device: str | None = None
     dataset_root: str | None = None
     config_dir: str = str(CONFIG_DIR)
@@ -207,10 +258,13 @@ class BenchmarkConfig:
     env: EnvConfig = field(default_factory=DoorEnv)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.env, DoorEnv):
-            raise ValueError(f"env must be the door env (--env.type=door), got --env.type={self.env.type!r}")
+        if not isinstance(self.env, DoorEnv | MetaworldPointcloudEnvConfig):
+            raise ValueError(
+                f"env must be the door env (--env.type=door) or MetaWorld (--env.type={METAWORLD}), got "
+                f"--env.type={self.env.type!r}"
+            )
         knobs = self.env_knobs
-        for knob, instead in SET_BY_THE_BENCHMARK.items():
+        for knob, instead in self._set_by_the_benchmark.items():
             if knob in knobs:
                 raise ValueError(
                     f"env.{knob} is set by the benchmark ({instead}); leave --env.{knob} unset, got "
@@ -224,11 +278,25 @@ class BenchmarkConfig:
             raise ValueError(f"train_gpus must be >= 1, got {self.train_gpus}")
         if self.preset not in PRESETS:
             raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {self.preset!r}")
+        unsupported = UNSUPPORTED_METHODS.get(self.env.type, {})
+        if self.policies is None:
+            self.policies = [name for name in METHODS if name not in unsupported]
         unknown = sorted(set(self.policies) - set(METHODS))
         if unknown or not self.policies:
             raise ValueError(f"policies must be a non-empty subset of {sorted(METHODS)}, got {self.policies}")
-        if not self.variations or not set(self.variations) <= {1, 2, 3, 4}:
-            raise ValueError(f"variations must be a non-empty subset of [1, 2, 3, 4], got {self.variations}")
+        for name in self.policies:
+            if name in unsupported:
+                raise ValueError(f"{name} does not run on --env.type={self.env.type}: {unsupported[name]}")
+        if self.metaworld:
+            self._check_metaworld_axes()
+        else:
+            if self.tasks is not None:
+                raise ValueError(f"tasks are MetaWorld's (--env.type={METAWORLD}); the door has --variations")
+            self.variations = [1, 2, 3, 4] if self.variations is None else self.variations
+            if not self.variations or not set(self.variations) <= {1, 2, 3, 4}:
+                raise ValueError(
+                    f"variations must be a non-empty subset of [1, 2, 3, 4], got {self.variations}"
+                )
         if self.seeds is not None and not self.seeds:
             raise ValueError("seeds must not be empty")
         if self.amp and self.device_name() == "cpu" and not has_native_bfloat16(torch.device("cpu")):
@@ -236,19 +304,73 @@ class BenchmarkConfig:
                 "amp=true trains in bfloat16, which this CPU has no units for (AMX or AVX-512 BF16): PyTorch "
                 "would emulate it, many times slower than float32. Leave amp=false here."
             )
-        if TRAIN_ROBOT not in self.eval_robots or not set(self.eval_robots) <= set(ROBOTS):
+        if self.eval_robots is None:
+            self.eval_robots = [self.train_robot]
+        if self.metaworld:
+            if self.eval_robots != [METAWORLD_ROBOT]:
+                raise ValueError(
+                    f"eval_robots: MetaWorld has one arm, [{METAWORLD_ROBOT}]; got {self.eval_robots}"
+                )
+        elif TRAIN_ROBOT not in self.eval_robots or not set(self.eval_robots) <= set(ROBOTS):
             raise ValueError(
                 f"eval_robots must be a subset of {sorted(ROBOTS)} that includes {TRAIN_ROBOT!r}, "
                 f"got {self.eval_robots}"
             )
 
+    def _check_metaworld_axes(self) -> None:
+        if self.variations is not None:
+            raise ValueError("variations are the door's; MetaWorld's columns are --tasks")
+        choices = list(metaworld_tasks.TASKS)
+        self.tasks = list(choices) if self.tasks is None else self.tasks
+        if not self.tasks or not set(self.tasks) <= set(choices) or len(set(self.tasks)) < len(self.tasks):
+            raise ValueError(f"tasks must be a non-empty subset of {choices} (each once), got {self.tasks}")
+        # The env config checked the placement knobs against its own task's range only.
+        for task in self.tasks:
+            metaworld_tasks.validate_placement(task, self.env.object_xy, self.env.object_yaw_deg)
+
+    @property
+    def metaworld(self) -> bool:
+        """Whether the env is MetaWorld's (`--env.type=metaworld_pointcloud`) rather than the door's."""
+        return self.env.type == METAWORLD
+
+    @property
+    def _set_by_the_benchmark(self) -> dict[str, str]:
+        return SET_BY_THE_BENCHMARK_METAWORLD if self.metaworld else SET_BY_THE_BENCHMARK
+
+    @property
+    def train_robot(self) -> str:
+        """The arm of the demonstrations: the Panda in the door world, the Sawyer in MetaWorld."""
+        return METAWORLD_ROBOT if self.metaworld else TRAIN_ROBOT
+
+    @property
+    def axis(self) -> str:
+        """What the table's columns are: "variation" (the door) or "task" (MetaWorld)."""
+        return "task" if self.metaworld else "variation"
+
+    @property
+    def columns(self) -> list:
+        """The table's columns: the door variations or the MetaWorld tasks."""
+        return list(self.tasks) if self.metaworld else list(self.variations)
+
+    @property
+    def demo_sets(self) -> list[str | None]:
+        """One entry per set of demonstrations (each with its own trainings): the door's one (None), or each
+        MetaWorld task."""
+        return list(self.tasks) if self.metaworld else [None]
+
+    def evaluated_on(self, task: str | None) -> list:
+        """The columns the checkpoints trained on the demos of `task` are evaluated on."""
+        return [task] if self.metaworld else list(self.variations)
+
     @property
     def settings(self) -> Preset:
-        return PRESETS[self.preset]
+        """The preset, with the env type's own fields (`ENV_PRESETS`; the door's presets as they are)."""
+        changes = ENV_PRESETS.get(self.env.type, {}).get(self.preset, {})
+        return dataclasses.replace(PRESETS[self.preset], **changes) if changes else PRESETS[self.preset]
 
     @property
     def env_knobs(self) -> dict[str, object]:
-        """The door knobs set to other than the env's defaults (none: every command as before `env`)."""
+        """The env knobs set to other than the env's defaults (none: every command as before `env`)."""
         return changed_knobs(self.env, skip=_DERIVED)
 
     @property
@@ -258,27 +380,53 @@ class BenchmarkConfig:
 
     @property
     def out(self) -> Path:
-        """`output_dir`, default `outputs/benchmark/<preset>` with `_<knob>-<value>` for each knob of `env`
-        set (`outputs/benchmark/cpu_cloud_source-crop_depth_noise-realsense_d435`)."""
-        parts = [self.preset, *(knob_folder_part(key, value) for key, value in self.env_knobs.items())]
+        """`output_dir`, default `outputs/benchmark/<preset>` (MetaWorld: `metaworld_<preset>`) with
+        `_<knob>-<value>` for each knob of `env` set (`outputs/benchmark/cpu_cloud_source-crop_depth_noise-
+        realsense_d435`)."""
+        preset = f"metaworld_{self.preset}" if self.metaworld else self.preset
+        parts = [preset, *(knob_folder_part(key, value) for key, value in self.env_knobs.items())]
         return Path(self.output_dir or f"outputs/benchmark/{'_'.join(parts)}")
+
+    def task_dir(self, task: str | None = None) -> Path:
+        """The folder of one set of demos and its trainings, evaluations and curves: the results folder
+        (the door), or `<output_dir>/<task>` (MetaWorld)."""
+        if self.metaworld:
+            if task not in self.tasks:
+                raise ValueError(f"task must be one of {self.tasks}, got {task!r}")
+            return self.out / task
+        return self.out
+
+    def dataset_of(self, task: str | None = None) -> Path:
+        """The demos (of `task` on MetaWorld)."""
+        if self.metaworld:
+            return Path(self.dataset_root) / task if self.dataset_root else self.task_dir(task) / "dataset"
+        return self.dataset
 
     @property
     def dataset(self) -> Path:
+        if self.metaworld:
+            raise ValueError("MetaWorld has one dataset per task: dataset_of(task)")
         return Path(self.dataset_root) if self.dataset_root else self.out / "dataset"
+
+    def camera_free_dataset_of(self, task: str | None = None) -> Path:
+        """The demos without their cameras, beside them, for the methods that read no image."""
+        dataset = self.dataset_of(task)
+        return dataset.with_name(dataset.name + "_no_cameras")
 
     @property
     def camera_free_dataset(self) -> Path:
-        """The demos without their cameras, beside them, for the methods that read no image."""
-        return self.dataset.with_name(self.dataset.name + "_no_cameras")
+        return self.camera_free_dataset_of()
+
+    def val_dataset_of(self, task: str | None = None) -> Path:
+        """Held-out demonstrations of the training curves (always in the results folder)."""
+        return self.task_dir(task) / "val_dataset"
 
     @property
     def val_dataset(self) -> Path:
-        """Held-out demonstrations of the training curves (always in the results folder)."""
-        return self.out / "val_dataset"
+        return self.val_dataset_of()
 
-    def curves_file(self, method: Method, seed: int) -> Path:
-        return self.out / "curves" / f"{method.name}_seed{seed}.png"
+    def curves_file(self, method: Method, seed: int, task: str | None = None) -> Path:
+        return self.task_dir(task) / "curves" / f"{method.name}_seed{seed}.png"
 
     def jobs_at_a_time(self) -> int:
         return self.local_jobs or self.settings.local_jobs
@@ -295,14 +443,29 @@ class BenchmarkConfig:
             raise FileNotFoundError(f"Training config {path} of method {method.name!r} does not exist.")
         return path
 
-    def train_dir(self, method: Method, seed: int) -> Path:
-        return self.out / "train" / (method.trained_as or method.name) / f"seed{seed}"
+    def train_args(self, method: Method) -> tuple[str, ...]:
+        """The method's own `lerobot-train` flags and those of the env type (`ENV_TRAIN_ARGS`)."""
+        return (*method.train_args, *ENV_TRAIN_ARGS.get(self.env.type, {}).get(method.name, ()))
 
-    def eval_dir(self, method: Method, seed: int, variation: int, robot: str = TRAIN_ROBOT) -> Path:
-        """`eval/<method>/seed<S>/[<robot>/]variation<V>`: the training arm has no arm level, so the
-        results folders of runs made before `eval_robots` stay valid."""
+    def train_dir(self, method: Method, seed: int, task: str | None = None) -> Path:
+        return self.task_dir(task) / "train" / (method.trained_as or method.name) / f"seed{seed}"
+
+    def eval_dir(self, method: Method, seed: int, column: int | str, robot: str | None = None) -> Path:
+        """Door: `eval/<method>/seed<S>/[<robot>/]variation<V>` (the training arm has no arm level, so the
+        results folders of runs made before `eval_robots` stay valid). MetaWorld: `<task>/eval/<method>/
+        seed<S>`, `column` the task."""
+        if self.metaworld:
+            return self.task_dir(column) / "eval" / method.name / f"seed{seed}"
         seed_dir = self.out / "eval" / method.name / f"seed{seed}"
-        return (seed_dir if robot == TRAIN_ROBOT else seed_dir / robot) / f"variation{variation}"
+        robot = robot or TRAIN_ROBOT
+        return (seed_dir if robot == TRAIN_ROBOT else seed_dir / robot) / f"variation{column}"
+
+    def eval_name(self, method: str, seed: int, column: int | str, robot: str | None = None) -> str:
+        """How an evaluation is named in job names and the missing list, e.g. "act seed 0 ur5e variation 2"
+        (no arm for the training arm, as before `eval_robots`) or "act seed 0 drawer-open-v3"."""
+        if self.metaworld:
+            return f"{method} seed {seed} {column}"
+        return eval_name(method, seed, column, robot or TRAIN_ROBOT)
 
 
 def eval_name(method: str, seed: int, variation: int, robot: str = TRAIN_ROBOT) -> str:

@@ -12,6 +12,8 @@ import re
 import sys
 from pathlib import Path
 
+from lerobot_objectcentric.metaworld.tasks import TASKS as METAWORLD_TASKS
+
 
 def _config_dir() -> Path:
     """The training presets: installed beside the package by a wheel, the top-level `configs/` in a clone."""
@@ -30,10 +32,14 @@ _TOKEN_END = r"(?=$|[\s\"',;|()\[\]])"
 _SCRIPT = re.compile(r"(?<![^\s=])/\S*?/bin/(lerobot-[\w-]+|python[\d.]*|accelerate)(?=$|\s)")
 # A shipped config of any checkout of this package (a results folder extended by a newer one).
 _SHIPPED_CONFIG = re.compile(r"(?<![^=\s])/\S*?/configs/([\w.-]+\.json)")
-# The benchmark's own sub-folders (`train/<method>/seed<S>`, `eval/<method>/seed<S>`, `logs/<job>.log`): the
-# part of a path before them is the results folder of the run that wrote it.
+# The benchmark's own sub-folders (`train/<method>/seed<S>`, `eval/<method>/seed<S>`, `logs/<job>.log`, those of a
+# MetaWorld task under `<task>/`): the part of a path before them is the results folder of the run that wrote it.
+# A path that starts at a task folder (`drawer-open-v3/train/...`) is already relative to it.
+_TASK_FOLDER = "|".join(re.escape(task) for task in METAWORLD_TASKS)
+_NOT_A_TASK_FOLDER = "".join(f"(?<!{re.escape(task)})" for task in METAWORLD_TASKS)
 _RESULTS_SUBFOLDER = re.compile(
-    r"(?<![^\s=(\[,])([^\s=\"',;|()\[\]]+?)/(?:(?:train|eval)/[\w.-]+/seed\d+|logs/[\w.-]+\.log)"
+    rf"(?<![^\s=(\[,])([^\s=\"',;|()\[\]]+?){_NOT_A_TASK_FOLDER}/(?:(?:{_TASK_FOLDER})/)?"
+    r"(?:(?:train|eval)/[\w.-]+/seed\d+|logs/[\w.-]+\.log)"
 )
 
 

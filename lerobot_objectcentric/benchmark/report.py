@@ -10,6 +10,10 @@ all its variations are evaluated; the others are listed as missing (a benchmark 
 Paths in these files are relative to the results folder (`paths.relative_paths`). A folder written elsewhere or
 by older code is rewritten so with `python -m lerobot_objectcentric.benchmark.report --relocate FOLDER`.
 
+On MetaWorld (`--env.type=metaworld_pointcloud`) the columns are the tasks instead of the variations: each row of
+`evaluations` names its `task`, the summary's entries are keyed by task name, and `settings` holds `tasks`,
+`env_type` and `train_robot` (the Sawyer) instead of `variations`.
+
 Two results folders of different sensing (`--env.cloud_source`, `--env.depth_noise`, recorded in
 `results.json`'s settings) are compared with `... report --compare BASE OTHER [--output FILE]`: what each
 method loses from one to the other (`compare_table`).
@@ -25,10 +29,10 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_objectcentric.benchmark.config import (
+    METAWORLD,
     METHODS,
     TRAIN_ROBOT,
     BenchmarkConfig,
-    eval_name,
     training_budget,
 )
 from lerobot_objectcentric.benchmark.jobs import COMMAND_LOG, EVAL_INFO
@@ -43,7 +47,11 @@ PAPER = {
 }  # fmt: skip
 PAPER_FPS = 9.68
 SCRATCH_NOTE = "ACT's ResNet18 is trained from scratch (no pretrained ImageNet weights offline)."
-ARM_NAMES = {"panda": "Panda", "ur5e": "UR5e"}  # how `gym_door.robots.ROBOTS` are written in titles
+ARM_NAMES = {
+    "panda": "Panda",
+    "ur5e": "UR5e",
+    "sawyer": "Sawyer",
+}  # how `gym_door.robots.ROBOTS` are written in titles
 
 
 def machine() -> dict:
@@ -76,15 +84,34 @@ def _stats(values: list[float]) -> dict:
     }
 
 
+def column_key(axis: str, value: int | str) -> str:
+    """The key of a column in a summary entry: `variation_<V>` (the door) or the MetaWorld task's name."""
+    return f"variation_{value}" if axis == "variation" else str(value)
+
+
+def columns(settings: dict) -> tuple[str, list]:
+    """The axis of a results folder's columns ("variation" or "task") and their values."""
+    return ("task", settings["tasks"]) if "tasks" in settings else ("variation", settings["variations"])
+
+
+def _column_label(axis: str, value: int | str) -> str:
+    return f"variation {value}" if axis == "variation" else str(value)
+
+
+def train_robot(results: dict) -> str:
+    """The arm of the demonstrations (a results folder written before MetaWorld names none: the Panda)."""
+    return results["settings"].get("train_robot", TRAIN_ROBOT)
+
+
 def collect_evaluations(cfg: BenchmarkConfig) -> tuple[list[dict], list[str]]:
-    """One row per (method, seed, arm, variation) from its `eval_info.json`, and the evaluations missing."""
+    """One row per (method, seed, arm, column) from its `eval_info.json`, and the evaluations missing."""
     rows, missing = [], []
     for name in cfg.policies:
         for seed in cfg.seed_list():
-            for robot, variation in itertools.product(cfg.eval_robots, cfg.variations):
-                path = cfg.eval_dir(METHODS[name], seed, variation, robot) / EVAL_INFO
+            for robot, column in itertools.product(cfg.eval_robots, cfg.columns):
+                path = cfg.eval_dir(METHODS[name], seed, column, robot) / EVAL_INFO
                 if not path.exists():
-                    missing.append(eval_name(name, seed, variation, robot))
+                    missing.append(cfg.eval_name(name, seed, column, robot))
                     continue
                 overall = json.loads(path.read_text())["overall"]
                 rows.append(
@@ -92,7 +119,7 @@ def collect_evaluations(cfg: BenchmarkConfig) -> tuple[list[dict], list[str]]:
                         "method": name,
                         "robot": robot,
                         "seed": seed,
-                        "variation": variation,
+                        cfg.axis: column,
                         "pc_success": overall["pc_success"],
                         "n_episodes": overall["n_episodes"],
                         "eval_s": overall["eval_s"],
@@ -102,16 +129,19 @@ def collect_evaluations(cfg: BenchmarkConfig) -> tuple[list[dict], list[str]]:
     return rows, missing
 
 
-def summarise(rows: list[dict], methods: list[str], seeds: list[int], variations: list[int]) -> dict:
-    """Per method: success % per variation and on average, as mean, std and per-seed values over the seeds
-    evaluated on every variation (`seeds` of the entry); methods without such a seed are left out."""
+def summarise(
+    rows: list[dict], methods: list[str], seeds: list[int], variations: list, axis: str = "variation"
+) -> dict:
+    """Per method: success % per variation (or MetaWorld task, `axis="task"`) and on average, as mean, std and
+    per-seed values over the seeds evaluated on every column (`seeds` of the entry); methods without such a
+    seed are left out."""
     summary = {}
     for method in methods:
-        table = {(r["seed"], r["variation"]): r["pc_success"] for r in rows if r["method"] == method}
+        table = {(r["seed"], r[axis]): r["pc_success"] for r in rows if r["method"] == method}
         done = [s for s in seeds if all((s, v) in table for v in variations)]
         if not done:
             continue
-        entry = {f"variation_{v}": _stats([table[(s, v)] for s in done]) for v in variations}
+        entry = {column_key(axis, v): _stats([table[(s, v)] for s in done]) for v in variations}
         entry["average"] = _stats([float(np.mean([table[(s, v)] for v in variations])) for s in done])
         summary[method] = {**entry, "seeds": done}
     return summary
@@ -122,19 +152,29 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
     rows, missing = collect_evaluations(cfg)
     by_robot = {
         robot: summarise(
-            [r for r in rows if r["robot"] == robot], cfg.policies, cfg.seed_list(), cfg.variations
+            [r for r in rows if r["robot"] == robot], cfg.policies, cfg.seed_list(), cfg.columns, cfg.axis
         )
         for robot in cfg.eval_robots
     }
-    summary = by_robot[TRAIN_ROBOT]
+    summary = by_robot[cfg.train_robot]
     if not summary:
+        where = cfg.out / ("*" if cfg.metaworld else "") / "eval"
         raise FileNotFoundError(
-            f"No eval_info.json under {cfg.out / 'eval'} completes a seed of {cfg.policies} on variations "
-            f"{cfg.variations}: nothing to report."
+            f"No eval_info.json under {where} completes a seed of {cfg.policies} on {cfg.axis}s "
+            f"{cfg.columns}: nothing to report."
         )
     log = cfg.out / COMMAND_LOG
     speed = cfg.out / "speed.json"
     trained = {METHODS[n].trained_as or n for n in cfg.policies}
+    if cfg.metaworld:
+        axis = {"env_type": METAWORLD, "tasks": cfg.tasks, "train_robot": cfg.train_robot}
+        datasets = {"datasets": {t: os.path.relpath(cfg.dataset_of(t), cfg.out) for t in cfg.tasks}}
+        sensing = {}
+    else:  # the door's settings as before MetaWorld
+        axis = {"variations": cfg.variations}
+        datasets = {"dataset": os.path.relpath(cfg.dataset, cfg.out)}
+        sensing = {"sensing": {"cloud_source": cfg.env.cloud_source, "depth_noise": cfg.env.depth_noise}}
+    curves = cfg.out.glob("*/curves/*.png" if cfg.metaworld else "curves/*.png")
     results = {
         "created": dt.datetime.now().isoformat(timespec="seconds"),
         "machine": machine(),
@@ -143,14 +183,14 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
             **{k: v for k, v in vars(cfg.settings).items() if k != "seeds"},
             "configs": cfg.configs or cfg.settings.configs,
             "seeds": cfg.seed_list(),
-            "variations": cfg.variations,
+            **axis,
             "eval_robots": cfg.eval_robots,
             "device": cfg.device_name(),
             "amp": cfg.amp,
-            "dataset": os.path.relpath(cfg.dataset, cfg.out),
-            # The door knobs every command got (`--env.<knob>`), and the sensing, set or not.
+            **datasets,
+            # The env knobs every command got (`--env.<knob>`), and the door's sensing, set or not.
             "env": cfg.env_knobs,
-            "sensing": {"cloud_source": cfg.env.cloud_source, "depth_noise": cfg.env.depth_noise},
+            **sensing,
         },
         "methods": {
             n: {"label": METHODS[n].label, "trained_as": METHODS[n].trained_as} for n in cfg.policies
@@ -162,8 +202,8 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
         "summary": summary,  # on the training arm, as before `eval_robots`
         "summary_by_robot": by_robot,
         "speed": json.loads(speed.read_text()) if speed.exists() else None,
-        "curves": sorted(str(p) for p in (cfg.out / "curves").glob("*.png")),
-        "paper": {"table_4_1": PAPER, "inference_fps": PAPER_FPS},
+        "curves": sorted(str(p) for p in curves),
+        "paper": None if cfg.metaworld else {"table_4_1": PAPER, "inference_fps": PAPER_FPS},
         "commands": [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else [],
         "this_run": this_run,
     }
@@ -176,29 +216,35 @@ def write_results(cfg: BenchmarkConfig, this_run: list[dict]) -> dict:
 
 
 def sensing(settings: dict) -> dict:
-    """The sensing of a results folder's `settings`; a folder written before the env knobs used the mask."""
+    """The door sensing of a results folder's `settings`; a door folder written before the env knobs used the
+    mask; MetaWorld has no such knobs."""
+    if "tasks" in settings:
+        return {}
     return settings.get("sensing", {"cloud_source": "mask", "depth_noise": "none"})
 
 
 def sensing_label(settings: dict) -> str:
     """`cloud_source=crop, depth_noise=realsense_d435` and any other env knob the run set."""
     knobs = {**settings.get("env", {}), **sensing(settings)}
-    return ", ".join(f"{key}={value}" for key, value in knobs.items())
+    return ", ".join(f"{key}={value}" for key, value in knobs.items()) or "the env's defaults"
 
 
 def _cell(stats: dict) -> str:
     return f"{stats['mean']:.1f} ± {stats['std']:.1f}"
 
 
-def success_table(results: dict, robot: str = TRAIN_ROBOT) -> str:
-    """Table 4-1 on arm `robot`: rows = methods, columns = success % per variation and the average,
-    mean ± std over seeds."""
-    variations = results["settings"]["variations"]
-    header = ["Method", *[f"variation {v}" for v in variations], "average (%)", "seeds"]
+def success_table(results: dict, robot: str | None = None) -> str:
+    """Table 4-1 on arm `robot` (default the training arm): rows = methods, columns = success % per variation
+    (MetaWorld: per task) and the average, mean ± std over seeds."""
+    axis, values = columns(results["settings"])
+    header = ["Method", *[_column_label(axis, v) for v in values], "average (%)", "seeds"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for name, entry in results["summary_by_robot"][robot].items():
-        cells = [_cell(entry[f"variation_{v}"]) for v in variations] + [_cell(entry["average"])]
-        cells.append(", ".join(map(str, entry["seeds"])))
+    for name, entry in results["summary_by_robot"][robot or train_robot(results)].items():
+        cells = [_cell(entry[column_key(axis, v)]) for v in values] + [_cell(entry["average"])]
+        seeds = ", ".join(map(str, entry["seeds"]))
+        # MetaWorld's table (new) also says how many: "0, 1, 2 (3 seeds)".
+        count = len(entry["seeds"])
+        cells.append(f"{seeds} ({count} seed{'s' if count > 1 else ''})" if axis == "task" else seeds)
         lines.append(f"| {results['methods'][name]['label']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -213,7 +259,7 @@ def transfer_sections(results: dict) -> list[str]:
     """Title, note and table of every other arm with a finished seed (cross-embodiment transfer)."""
     parts = []
     for robot, summary in results["summary_by_robot"].items():
-        if robot != TRAIN_ROBOT and summary:
+        if robot != train_robot(results) and summary:
             parts += [
                 f"## {arm_title(robot)}",
                 f"The same checkpoints, seeds and episodes with `--env.robot={robot}`, no retraining.",
@@ -237,20 +283,23 @@ def missing_summary(results: dict) -> list[str]:
     """The evaluations `results` lacks, grouped for reading: "act seeds 1, 2" for seeds with none done, else
     "dp3 seed 0: ur5e variations 3, 4" (`results["missing"]` lists every one)."""
     settings = results["settings"]
-    done = {(r["method"], r["seed"], r["robot"], r["variation"]) for r in results["evaluations"]}
+    axis, values = columns(settings)
+    done = {(r["method"], r["seed"], r["robot"], r[axis]) for r in results["evaluations"]}
     parts = []
     for method in results["methods"]:
         empty = []
         for seed in settings["seeds"]:
             todo = {
-                robot: [v for v in settings["variations"] if (method, seed, robot, v) not in done]
+                robot: [v for v in values if (method, seed, robot, v) not in done]
                 for robot in settings["eval_robots"]
             }
-            if all(len(v) == len(settings["variations"]) for v in todo.values()):
+            if all(len(v) == len(values) for v in todo.values()):
                 empty.append(seed)
                 continue
             todo = {robot: v for robot, v in todo.items() if v}
-            if todo:
+            if todo and axis == "task":  # one arm: "act seed 0: door-open-v3, window-open-v3"
+                parts.append(f"{method} seed {seed}: " + ", ".join(v for t in todo.values() for v in t))
+            elif todo:
                 parts.append(
                     f"{method} seed {seed}: "
                     + ", ".join(f"{robot} {_plural('variation', v)}" for robot, v in todo.items())
@@ -312,23 +361,60 @@ def job_time_table(results: dict) -> str:
     return "\n".join(lines)
 
 
+def _metaworld_intro(results: dict) -> list[str]:
+    """Title and protocol of a MetaWorld results folder's `table.md`."""
+    settings = results["settings"]
+    knobs = settings.get("env", {})
+    placement = (
+        "the placement the env knobs below set"
+        if "object_xy" in knobs or "object_yaw_deg" in knobs
+        else "MetaWorld's own randomisation of the object's position (the standard protocol)"
+    )
+    demos = (
+        "at the placement the env knobs below set"
+        if "object_xy" in knobs
+        else "at one placement (the centre of MetaWorld's range, ±2 cm, ±3 deg) from varied hand starts"
+    )
+    return [
+        f"# MetaWorld ({', '.join(settings['tasks'])}), preset `{results['preset']}`",
+        f"Success rate [%] over {settings['eval_episodes']} episodes per task and seed, {placement}; mean ± std "
+        f"over the training seeds of the last column (of {settings['seeds']}). Each task's methods are trained "
+        f"on its own {settings['num_demos']} demonstrations (MetaWorld's scripted policy), {demos}.",
+    ]
+
+
 def markdown(results: dict) -> str:
     """`table.md`: success table, the paper's numbers, training budgets, inference speed, settings."""
     settings, m = results["settings"], results["machine"]
     seeds = settings["seeds"]
+    metaworld = "tasks" in settings
+    intro = (
+        _metaworld_intro(results)
+        if metaworld
+        else [
+            f"# Spatial generalisation (paper Table 4-1), preset `{results['preset']}`",
+            f"Success rate [%] over {settings['eval_episodes']} episodes per variation and seed; mean ± std over "
+            f"the training seeds of the last column (of {seeds}). Trained on {settings['num_demos']} "
+            "demonstrations of variation 1.",
+        ]
+    )
     parts = [
-        f"# Spatial generalisation (paper Table 4-1), preset `{results['preset']}`",
-        f"Success rate [%] over {settings['eval_episodes']} episodes per variation and seed; mean ± std over "
-        f"the training seeds of the last column (of {seeds}). Trained on {settings['num_demos']} demonstrations of "
-        f"variation 1. Machine: {m['cpu']} ({m['cpu_count']} cores), GPU {m['gpu']}, device "
+        f"{intro[0]}",
+        f"{intro[1]} Machine: {m['cpu']} ({m['cpu_count']} cores), GPU {m['gpu']}, device "
         f"`{settings['device']}`{' (mixed precision)' if settings.get('amp') else ''}, torch {m['torch']}, "
         f"LeRobot {m['lerobot']}; {results['created']}.",
         f"Env (every recording and evaluation): `{sensing_label(settings)}`.",
         success_table(results),
         *[f"Note: {note}" for note in results["notes"]],
         *([f"Not evaluated yet: {'; '.join(missing_summary(results))}."] if results["missing"] else []),
-        "Paper (Table 4-1; average %, ours per variation from section 4.2): ACT 30.0, DP3 15.0, "
-        "ours 100 / 100 / 100 / 80, average 95.0.",
+        *(
+            []
+            if metaworld
+            else [
+                "Paper (Table 4-1; average %, ours per variation from section 4.2): ACT 30.0, DP3 15.0, "
+                "ours 100 / 100 / 100 / 80, average 95.0."
+            ]
+        ),
         *transfer_sections(results),
         "## Training budgets",
         "| Training | steps | batch size | samples |\n|---|---|---|---|\n"
@@ -343,7 +429,9 @@ def markdown(results: dict) -> str:
         parts += [
             "## Inference speed (whole pipeline: env obs -> processors -> policy -> base-frame action)",
             speed_table(results["speed"]),
-            f"Device `{results['speed']['device']}`; paper: {PAPER_FPS} FPS.",
+            f"Device `{results['speed']['device']}`"
+            + ("" if metaworld else f"; paper: {PAPER_FPS} FPS")
+            + ("." if not metaworld else f", on {settings['tasks'][0]}."),
         ]
     return "\n\n".join(parts) + "\n"
 
@@ -397,8 +485,8 @@ def plot(results: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    variations = results["settings"]["variations"]
-    groups = [f"variation_{v}" for v in variations] + ["average"]
+    axis, values = columns(results["settings"])
+    groups = [column_key(axis, v) for v in values] + ["average"]
     colours = {name: f"C{i}" for i, name in enumerate(results["methods"])}
     panels = {robot: summary for robot, summary in results["summary_by_robot"].items() if summary}
     fig, axes = plt.subplots(
@@ -412,10 +500,12 @@ def plot(results: dict, path: Path) -> None:
             stds = [entry[g]["std"] for g in groups]
             label = results["methods"][name]["label"]
             ax.bar(x, means, width, yerr=stds, capsize=3, color=colours[name], label=label)
-        ax.set_xticks(np.arange(len(groups)), [f"variation {v}" for v in variations] + ["average"])
+        ticks = [_column_label(axis, v) for v in values] + ["average"]
+        ax.set_xticks(np.arange(len(groups)), ticks, fontsize=8 if axis == "task" else None)
+        world = "MetaWorld" if axis == "task" else "Door opening"
         ax.set_title(
-            f"Door opening, preset {results['preset']} ({len(results['settings']['seeds'])} seed(s))"
-            if robot == TRAIN_ROBOT
+            f"{world}, preset {results['preset']} ({len(results['settings']['seeds'])} seed(s))"
+            if robot == train_robot(results)
             else arm_title(robot)
         )
         # Room above 100 % for the legend, which otherwise hides the bars of the last group.
@@ -424,10 +514,12 @@ def plot(results: dict, path: Path) -> None:
         ax.set_ylabel("success rate [%]")
         ax.legend(fontsize=7, loc="upper center", ncol=3, frameon=False)
     m, settings = results["machine"], results["settings"]
-    caption = (
-        f"{settings['num_demos']} demos of variation 1, {settings['eval_episodes']} episodes per variation "
-        f"and seed; {m['cpu']} ({m['cpu_count']} cores), GPU {m['gpu']}, {results['created']}"
+    where = (
+        f"{settings['num_demos']} demos per task, {settings['eval_episodes']} episodes per task"
+        if axis == "task"
+        else f"{settings['num_demos']} demos of variation 1, {settings['eval_episodes']} episodes per variation"
     )
+    caption = f"{where} and seed; {m['cpu']} ({m['cpu_count']} cores), GPU {m['gpu']}, {results['created']}"
     fig.text(0.01, 0.01, caption, fontsize=6, color="0.4")
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     fig.savefig(path, dpi=150)

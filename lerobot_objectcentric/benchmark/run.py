@@ -30,12 +30,12 @@ from lerobot.utils.utils import init_logging
 from lerobot_objectcentric import env_args
 from lerobot_objectcentric.benchmark import report
 from lerobot_objectcentric.benchmark.config import (
+    ENV_TYPES,
     METHODS,
     TRAIN_ROBOT,
     BenchmarkConfig,
     DemoConfig,
     Method,
-    eval_name,
     job_env,
     training_budget,
 )
@@ -50,6 +50,7 @@ from lerobot_objectcentric.benchmark.jobs import (
     train_job,
 )
 from lerobot_objectcentric.benchmark.launchers import Launcher, make_launcher
+from lerobot_objectcentric.record import DoorRecordConfig
 
 REPO_ID = "local/door_v1"
 CAMERA_FREE_REPO_ID = "local/door_v1_no_cameras"
@@ -58,14 +59,24 @@ EVAL_SEED = 100_000  # first evaluation episode seed: far from the demonstration
 VAL_SEED = 50_000  # first held-out demonstration seed: neither a training demo's nor an evaluation's
 
 
+def repo_ids(task: str | None) -> tuple[str, str, str]:
+    """(demos, demos without cameras, held-out demos) dataset ids: the door's, or `local/mw_<task>`'s."""
+    if task is None:
+        return REPO_ID, CAMERA_FREE_REPO_ID, VAL_REPO_ID
+    return f"local/mw_{task}", f"local/mw_{task}_no_cameras", f"local/mw_{task}_val"
+
+
 def _reads_images(method: Method) -> bool:
     """Whether the method's policy reads the camera images (evaluated with the colour render)."""
     return method.obs_type == "full"
 
 
-def _train_args(cfg: BenchmarkConfig, method: Method, seed: int) -> list[str]:
+def _train_args(cfg: BenchmarkConfig, method: Method, seed: int, task: str | None = None) -> list[str]:
+    demos, camera_free, _ = repo_ids(task)
     repo_id, root = (
-        (REPO_ID, cfg.dataset) if _reads_images(method) else (CAMERA_FREE_REPO_ID, cfg.camera_free_dataset)
+        (demos, cfg.dataset_of(task))
+        if _reads_images(method)
+        else (camera_free, cfg.camera_free_dataset_of(task))
     )
     return [
         f"--config_path={cfg.config_file(method)}",
@@ -73,24 +84,31 @@ def _train_args(cfg: BenchmarkConfig, method: Method, seed: int) -> list[str]:
         f"--dataset.root={root}",
         f"--seed={seed}",
         f"--policy.device={cfg.device_name()}",
-        *method.train_args,
+        *cfg.train_args(method),
         *cfg.settings.train_overrides,
         *(["--policy.use_amp=true"] if cfg.amp else []),
     ]
 
 
-def _eval_args(cfg: BenchmarkConfig, method: Method, variation: int, robot: str = TRAIN_ROBOT) -> list[str]:
+def _env_args(cfg: BenchmarkConfig, column: int | str, robot: str | None = None) -> list[str]:
+    """The env part of an evaluation: the door's variation (and arm), or the MetaWorld task."""
+    if cfg.metaworld:
+        return [f"--env.type={cfg.env.type}", f"--env.task={column}"]
+    arm = [] if robot in (None, TRAIN_ROBOT) else [f"--env.robot={robot}"]  # the training arm's as before
+    return ["--env.type=door", f"--env.variation={column}", *arm]
+
+
+def _eval_args(
+    cfg: BenchmarkConfig, method: Method, column: int | str, robot: str | None = None
+) -> list[str]:
     settings = cfg.settings
     length = (
         []
         if settings.eval_episode_length is None
         else [f"--env.episode_length={settings.eval_episode_length}"]
     )
-    arm = [] if robot == TRAIN_ROBOT else [f"--env.robot={robot}"]  # the training arm's commands as before
     return [
-        "--env.type=door",
-        f"--env.variation={variation}",
-        *arm,
+        *_env_args(cfg, column, robot),
         f"--env.obs_type={method.obs_type}",
         *length,
         *cfg.env_args,  # the demos' sensing (none set: the commands as before `env`)
@@ -105,70 +123,100 @@ def _eval_args(cfg: BenchmarkConfig, method: Method, variation: int, robot: str 
     ]
 
 
-def plan(cfg: BenchmarkConfig) -> list[Job]:
-    """Every job of the run, in order: record the demos and the held-out demos (and copy the demos without
-    their cameras for the methods that read no image); per trained method and seed,
-    the training, its curves and then the evaluations of its checkpoint (so results come in while the run
-    goes on); the speed measurement."""
+def _record_args(cfg: BenchmarkConfig, seed: int, task: str | None) -> list[str]:
+    """`lerobot-door-record`'s flags (other than the dataset's): the door's variation 1, or the MetaWorld
+    task at the recorder's one training placement (its defaults)."""
     settings = cfg.settings
-    methods = [METHODS[name] for name in cfg.policies]
-    record_args = ["--seed=0", "--variation=1", f"--num_workers={settings.record_workers}"]
-    if settings.episode_length is not None:
-        record_args.append(f"--episode_length={settings.episode_length}")
-    record_args += cfg.env_args  # also those of the held-out demos
-    record = record_job(cfg.dataset, REPO_ID, settings.num_demos, record_args)
-    jobs, trainings = [record], []
-    if settings.val_demos:
-        val_args = [f"--seed={VAL_SEED}", *record_args[1:]]
-        name = f"record {settings.val_demos} validation demos"
-        val_record = record_job(cfg.val_dataset, VAL_REPO_ID, settings.val_demos, val_args, name)
-        jobs.append(val_record)
-    trained = [m for m in METHODS.values() if any((x.trained_as or x.name) == m.name for x in methods)]
-    if not all(_reads_images(m) for m in trained):
-        copy = (CAMERA_FREE_REPO_ID, cfg.camera_free_dataset)
-        no_cameras = camera_free_copy_job(
-            "record demos without cameras", (REPO_ID, cfg.dataset), copy, (record.name,)
+    if task is None:
+        args = [f"--seed={seed}", "--variation=1", f"--num_workers={settings.record_workers}"]
+        length = [] if settings.episode_length is None else [f"--episode_length={settings.episode_length}"]
+    else:
+        # The scripted door-open policy fails one start pose in three (40 demos kept, 20 dropped: the
+        # recorder's default limit), so the limit is one failure per demo wanted, or the recorder's.
+        failures = max(settings.num_demos, DoorRecordConfig.max_failures)
+        args = [f"--env.type={cfg.env.type}", f"--env.task={task}", f"--seed={seed}"]
+        args += [f"--num_workers={settings.record_workers}", f"--max_failures={failures}"]
+        length = (
+            [] if settings.episode_length is None else [f"--env.episode_length={settings.episode_length}"]
         )
-        jobs.append(no_cameras)
-    for method in trained:
-        steps = training_budget(cfg, method)["steps"]
-        needs = (record.name,) if _reads_images(method) else (no_cameras.name,)
-        for seed in cfg.seed_list():
-            train_dir = cfg.train_dir(method, seed)
-            name, args = f"train {method.name} seed {seed}", _train_args(cfg, method, seed)
-            train = train_job(name, f"train/{method.name}", train_dir, steps, args, cfg.train_gpus, needs)
-            jobs.append(train)
-            trainings.append(train.name)
-            if settings.val_demos:
-                val = [
-                    f"--val_repo_id={VAL_REPO_ID}",
-                    f"--val_root={cfg.val_dataset}",
-                    f"--device={cfg.device_name()}",
-                    f"--relative_to={cfg.out}",  # the footer names the training as `train/<method>/seed<S>`
-                ]
-                name = f"curves {method.name} seed {seed}"
-                output = cfg.curves_file(method, seed)
-                after = (train.name, val_record.name)
-                jobs.append(curves_job(name, train_dir, log_file(cfg.out, train), output, val, after))
-            for evaluated in [m for m in methods if (m.trained_as or m.name) == method.name]:
-                for robot, variation in itertools.product(cfg.eval_robots, cfg.variations):
-                    name = f"eval {eval_name(evaluated.name, seed, variation, robot)}"
-                    eval_dir = cfg.eval_dir(evaluated, seed, variation, robot)
-                    args = _eval_args(cfg, evaluated, variation, robot)
-                    key = f"eval/{evaluated.name}/{robot}"
-                    jobs.append(eval_job(name, key, eval_dir, train_dir, args, after=(train.name,)))
+    return [*args, *length, *cfg.env_args]  # also those of the held-out demos
+
+
+def plan(cfg: BenchmarkConfig) -> list[Job]:
+    """Every job of the run, in order: per set of demos (the door's, or each MetaWorld task's), record the
+    demos and the held-out demos (and copy the demos without their cameras for the methods that read no
+    image); per trained method and seed, the training, its curves and then the evaluations of its checkpoint
+    (so results come in while the run goes on); then the speed measurement."""
+    methods = [METHODS[name] for name in cfg.policies]
+    jobs, trainings = [], []
+    for task in cfg.demo_sets:
+        jobs += _demo_set_jobs(cfg, methods, task, trainings)
     if cfg.measure_speed:
         spec = speed_spec(cfg, methods)
         jobs.append(speed_job(cfg.out / "speed_spec.json", spec, cfg.out / "speed.json", tuple(trainings)))
     return jobs
 
 
+def _demo_set_jobs(
+    cfg: BenchmarkConfig, methods: list[Method], task: str | None, trainings: list[str]
+) -> list[Job]:
+    """The jobs of one set of demos (`plan`); the names of its trainings are appended to `trainings`."""
+    settings = cfg.settings
+    of = "" if task is None else f" {task}"  # job names: those of the door's one set as before
+    demos_id, camera_free_id, val_id = repo_ids(task)
+    record = record_job(cfg.dataset_of(task), demos_id, settings.num_demos, _record_args(cfg, 0, task),
+                        f"record {settings.num_demos} demos{of}")  # fmt: skip
+    jobs = [record]
+    if settings.val_demos:
+        name = f"record {settings.val_demos} validation demos{of}"
+        val_args = _record_args(cfg, VAL_SEED, task)
+        val_record = record_job(cfg.val_dataset_of(task), val_id, settings.val_demos, val_args, name)
+        jobs.append(val_record)
+    trained = [m for m in METHODS.values() if any((x.trained_as or x.name) == m.name for x in methods)]
+    if not all(_reads_images(m) for m in trained):
+        copy = (camera_free_id, cfg.camera_free_dataset_of(task))
+        no_cameras = camera_free_copy_job(
+            f"record demos without cameras{of}", (demos_id, cfg.dataset_of(task)), copy, (record.name,)
+        )
+        jobs.append(no_cameras)
+    for method in trained:
+        steps = training_budget(cfg, method)["steps"]
+        needs = (record.name,) if _reads_images(method) else (no_cameras.name,)
+        for seed in cfg.seed_list():
+            train_dir = cfg.train_dir(method, seed, task)
+            name, args = f"train {method.name} seed {seed}{of}", _train_args(cfg, method, seed, task)
+            train = train_job(name, f"train/{method.name}", train_dir, steps, args, cfg.train_gpus, needs)
+            jobs.append(train)
+            trainings.append(train.name)
+            if settings.val_demos:
+                val = [
+                    f"--val_repo_id={val_id}",
+                    f"--val_root={cfg.val_dataset_of(task)}",
+                    f"--device={cfg.device_name()}",
+                    f"--relative_to={cfg.out}",  # the footer names the training as `train/<method>/seed<S>`
+                ]
+                name = f"curves {method.name} seed {seed}{of}"
+                output = cfg.curves_file(method, seed, task)
+                after = (train.name, val_record.name)
+                jobs.append(curves_job(name, train_dir, log_file(cfg.out, train), output, val, after))
+            for evaluated in [m for m in methods if (m.trained_as or m.name) == method.name]:
+                for robot, column in itertools.product(cfg.eval_robots, cfg.evaluated_on(task)):
+                    name = f"eval {cfg.eval_name(evaluated.name, seed, column, robot)}"
+                    eval_dir = cfg.eval_dir(evaluated, seed, column, robot)
+                    args = _eval_args(cfg, evaluated, column, robot)
+                    key = f"eval/{evaluated.name}/{robot}"
+                    jobs.append(eval_job(name, key, eval_dir, train_dir, args, after=(train.name,)))
+    return jobs
+
+
 def speed_spec(cfg: BenchmarkConfig, methods: list[Method]) -> dict:
-    """What `speed.py` times: each method's first-seed checkpoint in its evaluation env (variation 1)."""
-    seed = cfg.seed_list()[0]
+    """What `speed.py` times: each method's first-seed checkpoint in its evaluation env (the door's
+    variation 1, or the first MetaWorld task, with its env type)."""
+    seed, task = cfg.seed_list()[0], cfg.demo_sets[0]
+    where = {"type": cfg.env.type, "task": task} if cfg.metaworld else {"variation": 1}
     policies = {}
     for method in methods:
-        env = {**cfg.env_knobs, "variation": 1, "obs_type": method.obs_type}
+        env = {**cfg.env_knobs, **where, "obs_type": method.obs_type}
         policy = {}
         for flag in method.eval_args:
             name, _, value = flag.removeprefix("--").partition("=")
@@ -176,7 +224,8 @@ def speed_spec(cfg: BenchmarkConfig, methods: list[Method]) -> dict:
             (env if group == "env" else policy)[key] = (
                 json.loads(value) if value in ("true", "false") else value
             )
-        policies[method.name] = {"train_dir": str(cfg.train_dir(method, seed)), "env": env, "policy": policy}
+        train_dir = cfg.train_dir(method, seed, task)
+        policies[method.name] = {"train_dir": str(train_dir), "env": env, "policy": policy}
     return {"device": cfg.device_name(), "policies": policies}
 
 
@@ -201,7 +250,7 @@ def run(cfg: BenchmarkConfig, launcher: Launcher | None = None) -> dict:
 
 def main() -> None:
     init_logging()
-    run(env_args.parse_or_exit(BenchmarkConfig, env_types=["door"]))
+    run(env_args.parse_or_exit(BenchmarkConfig, env_types=ENV_TYPES))
 
 
 def demo_main() -> None:

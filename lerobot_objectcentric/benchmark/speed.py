@@ -14,7 +14,8 @@ normalisation, ...) -> `select_action` -> postprocessor -> numpy action. Timed p
 
 Usage: `python -m lerobot_objectcentric.benchmark.speed SPEC.json OUT.json`, SPEC as written by the benchmark:
 `{"device": "cpu", "policies": {name: {"train_dir": ..., "env": {DoorEnv fields}, "policy": {overrides}}}}`,
-`train_dir` absolute or relative to SPEC's folder.
+`train_dir` absolute or relative to SPEC's folder; an `env` with a `type` is that env type's config
+(`{"type": "metaworld_pointcloud", "task": "drawer-open-v3", ...}`), the door's without one.
 """
 
 import json
@@ -28,6 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 from lerobot.configs import PreTrainedConfig
+from lerobot.envs.configs import EnvConfig
 from lerobot.envs.factory import make_env, make_env_pre_post_processors
 from lerobot.envs.utils import close_envs, preprocess_observation
 from lerobot.policies.factory import make_policy, make_pre_post_processors
@@ -40,6 +42,21 @@ from lerobot_objectcentric.env_config import DoorEnv
 from lerobot_objectcentric.record import TASK
 
 OBSERVATION_SEED = 100_000
+
+
+def env_config(env: dict) -> EnvConfig:
+    """The env config of a spec entry's `env`: the door's fields, or those of the env type it names."""
+    env = dict(env)
+    return EnvConfig.get_choice_class(env.pop("type"))(**env) if "type" in env else DoorEnv(**env)
+
+
+def task_text(env_cfg: EnvConfig) -> str:
+    """The `task` string LeRobot's rollout gives the policy: the door's, or the MetaWorld task's description."""
+    if isinstance(env_cfg, DoorEnv):
+        return TASK
+    from lerobot_objectcentric.metaworld.record import task
+
+    return task(env_cfg)
 
 
 def collect_observations(env_cfg: DoorEnv, count: int) -> list[dict]:
@@ -95,10 +112,11 @@ def load_policy_chain(
         preprocessor_overrides={"device_processor": {"device": device}},
     )
     env_preprocessor, env_postprocessor = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
+    text = task_text(env_cfg)
 
     def to_batch(raw: dict) -> dict:
         observation = preprocess_observation(raw)
-        observation["task"] = [TASK]
+        observation["task"] = [text]
         return preprocessor(env_preprocessor(observation))
 
     def to_action(action: torch.Tensor) -> np.ndarray:
@@ -162,7 +180,7 @@ def measure(spec: dict, num_observations: int = 5) -> dict:
     """Time every policy of `spec` (see the module docstring) in one process, one after the other."""
     results = {}
     for name, entry in spec["policies"].items():
-        env_cfg = DoorEnv(**entry["env"])
+        env_cfg = env_config(entry["env"])
         observations = collect_observations(env_cfg, num_observations)
         checkpoint = policy_path(Path(entry["train_dir"]))
         results[name] = time_policy(checkpoint, env_cfg, entry["policy"], spec["device"], observations)

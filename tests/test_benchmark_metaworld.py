@@ -1,6 +1,8 @@
 """`lerobot-door-benchmark --env.type=metaworld_pointcloud`: the plan of the five-task benchmark (its commands,
 no subprocess), the knobs and errors, the report on synthetic evaluations (fast), and the `tiny` preset end to
 end on one task through the real `lerobot-door-record`, `lerobot-train`, `lerobot-eval` console scripts (slow).
+`lerobot-door-sweep --env.type=metaworld_pointcloud`: the placement cells of each task, their commands and the
+maps on synthetic evaluations (fast).
 """
 
 import dataclasses
@@ -11,10 +13,13 @@ import pytest
 
 from lerobot_objectcentric import env_args
 from lerobot_objectcentric.benchmark import run as benchmark
+from lerobot_objectcentric.benchmark import sweep
 from lerobot_objectcentric.benchmark.config import ENV_TYPES, METHODS, BenchmarkConfig
 from lerobot_objectcentric.benchmark.jobs import COMMAND_LOG, EVAL_INFO
 from lerobot_objectcentric.benchmark.paths import ABSOLUTE_PATH
 from lerobot_objectcentric.benchmark.run import plan
+from lerobot_objectcentric.benchmark.sweep_config import SweepConfig, cells, rejection
+from lerobot_objectcentric.metaworld import tasks as metaworld_tasks
 from lerobot_objectcentric.metaworld.config import MetaworldPointcloudEnvConfig
 
 TASKS = ["door-open-v3", "drawer-open-v3", "window-open-v3", "faucet-open-v3", "handle-pull-v3"]
@@ -287,3 +292,96 @@ def test_tiny_metaworld_benchmark_on_one_task_through_the_console_scripts(tmp_pa
     assert {r["status"] for r in again["this_run"]} == {"reused"} and len(again["this_run"]) == 7
     only = benchmark.run(dataclasses.replace(cfg, report_only=True))
     assert only["summary"] == results["summary"] and only["this_run"] == []
+
+
+def _parse_sweep(*args: str) -> SweepConfig:
+    return env_args.parse_args(SweepConfig, list(args), env_types=ENV_TYPES)
+
+
+def test_sweep_maps_each_task_beyond_metaworld_range_within_the_arm_reach(tmp_path):
+    cfg = _parse_sweep(
+        "--env.type=metaworld_pointcloud", f"--benchmark_dir={tmp_path}", "--policies=[objectcentric_act,act]"
+    )
+    assert cfg.tasks == TASKS and cfg.axes == ["placement"] and cfg.out == tmp_path / "sweep" / "cpu"
+    jobs = sweep.plan(cfg)
+    assert len(jobs) == 2 * 5 * 27 and len({job.name for job in jobs}) == len(jobs)
+    for task in TASKS:
+        spec = metaworld_tasks.get_task(task)
+        placements = cells(cfg, task)["placement"]
+        xs, ys = sorted({c.coords["x"] for c in placements}), sorted({c.coords["y"] for c in placements})
+        assert (xs[0], ys[0], xs[-1], ys[-1]) == pytest.approx((*spec.xy_low, *spec.xy_high))
+        assert sorted({c.coords["yaw_deg"] for c in placements}) == [-30.0, 0.0, 30.0]
+        assert sum(not c.coords["in_metaworld_range"] for c in placements) >= 24  # mostly beyond MetaWorld's
+        assert all(rejection(cfg, c, task) is None for c in placements)
+    job = next(j for j in jobs if j.name == "sweep act seed 0 faucet-open-v3 placement x+0.25_y+0.65_yaw-30")
+    command = job.command()
+    assert (
+        command[1]
+        == f"--policy.path={tmp_path / 'faucet-open-v3/train/act/seed0/checkpoints/last/pretrained_model'}"
+    )
+    assert command[2:] == [
+        "--env.type=metaworld_pointcloud",
+        "--env.task=faucet-open-v3",
+        "--env.obs_type=full",
+        "--env.object_xy=[0.25,0.65]",
+        "--env.object_yaw_deg=-30.0",
+        "--eval.n_episodes=10",
+        "--eval.batch_size=1",
+        "--seed=100000",
+        "--policy.device=cpu",
+        f"--output_dir={cfg.out / 'eval/act/seed0/faucet-open-v3/placement/x+0.25_y+0.65_yaw-30'}",
+    ]
+    # A knob of the base env reaches every cell and names the folder; the cell's placement wins over the base's.
+    based = _parse_sweep(
+        "--env.type=metaworld_pointcloud", f"--benchmark_dir={tmp_path}", "--policies=[act]", "--grid=tiny",
+        "--tasks=[drawer-open-v3]", "--env.num_points=512", "--env.object_yaw_deg=20",
+    )  # fmt: skip
+    assert based.out == tmp_path / "sweep" / "tiny_object_yaw_deg-20.0_num_points-512"
+    (command,) = [job.command() for job in sweep.plan(based)]
+    assert "--env.num_points=512" in command and _flags(command, "--env.object_yaw_deg") == [
+        "--env.object_yaw_deg=10.0"
+    ]
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--env.task=drawer-open-v3"], r"env\.task: the sweep maps each of --tasks"),
+        (["--axes=[door_scale]"], r"axes must be a non-empty subset of \['placement'\]"),
+        (["--grid=huge"], r"grid must be one of \['cpu', 'fine', 'tiny'\]"),
+        (["--tasks=[push-v3]"], r"tasks must be a non-empty subset"),
+        (
+            ["--policies=[objectcentric_act_oracle_contact]"],
+            r"does not run on --env\.type=metaworld_pointcloud",
+        ),
+        (["--env.obs_type=clouds"], r"obs_type is each method's"),
+    ],
+)
+def test_bad_metaworld_sweep_argument_gets_an_error_naming_it(args, match):
+    with pytest.raises(ValueError, match=match):
+        _parse_sweep("--env.type=metaworld_pointcloud", *args)
+
+
+def test_sweep_report_draws_one_placement_map_per_task_and_method(tmp_path):
+    cfg = SweepConfig(
+        env=MetaworldPointcloudEnvConfig(),
+        benchmark_dir=str(tmp_path),
+        policies=["objectcentric_act"],
+        tasks=["drawer-open-v3", "window-open-v3"],
+        report_only=True,
+    )
+    done = cells(cfg, "window-open-v3")["placement"][:4]
+    for i, cell in enumerate(done):
+        info = cfg.cell_dir("objectcentric_act", "placement", cell, "window-open-v3") / EVAL_INFO
+        info.parent.mkdir(parents=True)
+        info.write_text(json.dumps({"overall": {"pc_success": 10.0 * i}}))
+    results = sweep.run(cfg)
+    rows = results["methods"]["objectcentric_act"]["placement"]
+    assert [(r["task"], r["cell"], r["pc_success"]) for r in rows] == [
+        ("window-open-v3", cell.name, 10.0 * i) for i, cell in enumerate(done)
+    ]
+    assert len(results["missing"]) == 2 * 27 - 4
+    assert results["settings"]["robot"] == "sawyer"
+    assert list(results["settings"]["task_values"]["drawer-open-v3"]["x"]) == [-0.3, 0.0, 0.3]
+    assert (cfg.out / "placement_map_objectcentric_act_window-open-v3.png").stat().st_size > 0
+    assert not (cfg.out / "placement_map_objectcentric_act_drawer-open-v3.png").exists()  # nothing evaluated

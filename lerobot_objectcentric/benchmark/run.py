@@ -15,11 +15,21 @@ observations (`BenchmarkConfig.env`):
 `lerobot-door-demo` is the same orchestration with the `demo` selection: the `cpu` preset, only
 `objectcentric_act`, one seed.
 
+On MetaWorld (`--env.type=metaworld_pointcloud`) the table's columns are tasks: each task of `--tasks` gets its own
+demos (at the recorder's one training placement), trainings and evaluation (MetaWorld's own placement
+randomisation, 50 episodes per seed), all in `<output_dir>/<task>/`:
+
+    lerobot-door-benchmark --preset=cpu --env.type=metaworld_pointcloud \
+        --tasks='[door-open-v3,drawer-open-v3,window-open-v3,faucet-open-v3,handle-pull-v3]' \
+        --output_dir=benchmarks/results/metaworld_cpu
+
 Layout of `output_dir` (default `outputs/benchmark/<preset>`, with `_<knob>-<value>` for each env knob set):
 `dataset/` (LeRobotDataset), `train/<method>/seed<S>/` (lerobot-train output),
 `eval/<method>/seed<S>/variation<V>/eval_info.json` (`eval/<method>/seed<S>/<robot>/variation<V>/` on the
 other `--eval_robots`), `logs/`, `commands.jsonl`, `speed.json`,
-`results.json`, `table.md`, `success.png`.
+`results.json`, `table.md`, `success.png`. MetaWorld (default `outputs/benchmark/metaworld_<preset>`):
+`<task>/dataset/`, `<task>/train/<method>/seed<S>/`, `<task>/eval/<method>/seed<S>/eval_info.json`, `<task>/curves/`,
+and the same files at the top.
 """
 
 import itertools

@@ -2,6 +2,10 @@
 
 Shared by the sweep's runner (`sweep`) and its figures (`sweep_report`), which both import it, so neither
 imports the other.
+
+On MetaWorld (`--env.type=metaworld_pointcloud`) the one axis is the object's placement, per task: `object_xy`
+over the range the arm reaches (`tasks.TaskSpec.xy_low` / `xy_high`, wider than MetaWorld's own) and
+`object_yaw_deg` within +-30 deg (`METAWORLD_GRIDS`), each task's cells from its own range.
 """
 
 from collections.abc import Callable
@@ -15,13 +19,23 @@ from lerobot.envs.configs import EnvConfig
 from gym_door import variations as v
 from gym_door.env import DoorEnv as GymDoorEnv
 from gym_door.start_pose import rotation_z
-from lerobot_objectcentric.benchmark.config import METHODS, PRESETS, BenchmarkConfig
+from lerobot_objectcentric.benchmark.config import (
+    METAWORLD_ROBOT,
+    METHODS,
+    PRESETS,
+    UNSUPPORTED_METHODS,
+    BenchmarkConfig,
+)
 from lerobot_objectcentric.env_args import changed_knobs, env_flag, knob_folder_part
 from lerobot_objectcentric.env_config import DoorEnv
+from lerobot_objectcentric.metaworld import tasks as metaworld_tasks
+from lerobot_objectcentric.metaworld.config import MetaworldPointcloudEnvConfig
 
 DEFAULT_POLICIES = ["objectcentric_act", "objectcentric_act_base_frame", "act", "dp3"]
-# Knobs the sweep sets itself: the variation its cells start from, and each method's observation type.
+# Knobs the sweep sets itself: the variation its cells start from, and each method's observation type
+# (MetaWorld: the task, one map per task).
 _SET_BY_THE_SWEEP = ("features", "features_map", "obs_type", "variation")
+_SET_BY_THE_SWEEP_METAWORLD = ("features", "features_map", "obs_type", "task")
 
 
 @dataclass(frozen=True)
@@ -118,9 +132,65 @@ AXES: dict[str, Callable[[Grid], list[Cell]]] = {
 }
 
 
+@dataclass(frozen=True)
+class MetaworldGrid:
+    """The placements swept per MetaWorld task: `object_xy` at these fractions of the task's reach range
+    (0 = `xy_low`, 1 = `xy_high`), every `object_yaw_deg` of `yaw`, and the episodes per cell."""
+
+    x_fractions: tuple[float, ...]
+    y_fractions: tuple[float, ...]
+    yaw: tuple[float, ...]
+    episodes: int
+
+    def axis_values(self, task: str) -> dict[str, tuple[float, ...]]:
+        """The task's swept `x`, `y` [m] and `yaw` [deg]."""
+        spec = metaworld_tasks.get_task(task)
+        x, y = (
+            tuple(round(float(lo + f * (hi - lo)), 3) for f in fractions)
+            for lo, hi, fractions in (
+                (spec.xy_low[0], spec.xy_high[0], self.x_fractions),
+                (spec.xy_low[1], spec.xy_high[1], self.y_fractions),
+            )
+        )
+        return {"x": x, "y": y, "yaw": self.yaw}
+
+
+_YAW_5 = (-30.0, -15.0, 0.0, 15.0, 30.0)
+METAWORLD_GRIDS = {
+    # 3 x 3 positions x 3 turns = 27 cells per task and method, 10 episodes each (the range's corners, edges'
+    # middles and centre).
+    "cpu": MetaworldGrid(
+        x_fractions=(0.0, 0.5, 1.0), y_fractions=(0.0, 0.5, 1.0), yaw=(-30.0, 0.0, 30.0), episodes=10
+    ),
+    "fine": MetaworldGrid(
+        x_fractions=(0.0, 0.25, 0.5, 0.75, 1.0), y_fractions=(0.0, 0.25, 0.5, 0.75, 1.0), yaw=_YAW_5, episodes=20
+    ),
+    # For tests: one cell, one short episode.
+    "tiny": MetaworldGrid(x_fractions=(0.25,), y_fractions=(0.5,), yaw=(10.0,), episodes=1),
+}  # fmt: skip
+
+
+def object_placement_cells(task: str, grid: MetaworldGrid) -> list[Cell]:
+    """The placements `object_xy` = (x, y) [m], `object_yaw_deg` = yaw [deg] of one task, every combination;
+    `coords` also says whether (x, y) lies in MetaWorld's own range (`in_metaworld_range`)."""
+    spec, values = metaworld_tasks.get_task(task), grid.axis_values(task)
+    low, high = spec.mw_low[:2], spec.mw_high[:2]
+    return [
+        Cell(
+            f"x{_fmt(xi)}_y{_fmt(yi)}_yaw{_fmt(ti)}",
+            {"x": xi, "y": yi, "yaw_deg": ti, "in_metaworld_range": bool(
+                low[0] <= xi <= high[0] and low[1] <= yi <= high[1])},
+            (("object_xy", (xi, yi)), ("object_yaw_deg", ti)),
+        )
+        for ti in values["yaw"]
+        for xi in values["x"]
+        for yi in values["y"]
+    ]  # fmt: skip
+
+
 @cache
-def _door_defaults() -> DoorEnv:
-    return DoorEnv()
+def _defaults(env_class: type[EnvConfig]) -> EnvConfig:
+    return env_class()
 
 
 @dataclass
@@ -129,19 +199,24 @@ class SweepConfig:
     (`--env.type=door --env.robot=ur5e`), the door's knobs also spelt plainly (`--robot=ur5e`).
 
     Args:
-        env: The base setting of every cell (`--env.type=door`): each knob set to other than the door env's
-            default is passed to every cell's `lerobot-eval`, under the cell's own knobs (a placement cell
-            sets `door_xy` and `door_yaw_deg`, a door-scale cell `door_scale`, a camera cell `camera_xyz`),
-            e.g. `--env.robot=ur5e` evaluates the Panda-trained checkpoints on the UR5e. The cells start
-            from `--env.variation` (default 1, the training placement); `obs_type` is each method's.
+        env: The base setting of every cell (`--env.type=door`, or `--env.type=metaworld_pointcloud`): each
+            knob set to other than the env's default is passed to every cell's `lerobot-eval`, under the
+            cell's own knobs (a placement cell sets `door_xy` and `door_yaw_deg`, on MetaWorld `object_xy` and
+            `object_yaw_deg`; a door-scale cell `door_scale`, a camera cell `camera_xyz`), e.g.
+            `--env.robot=ur5e` evaluates the Panda-trained checkpoints on the UR5e. The door's cells start
+            from `--env.variation` (default 1, the training placement); `obs_type` is each method's, and on
+            MetaWorld `task` is `tasks`'.
         benchmark_dir: Results folder of `lerobot-door-benchmark`; its `train/<method>/seed<S>` checkpoints
-            are evaluated.
+            (MetaWorld: `<task>/train/<method>/seed<S>`) are evaluated. Default `outputs/benchmark/cpu`
+            (MetaWorld: `outputs/benchmark/metaworld_cpu`).
         preset: The benchmark's preset (its evaluation device, parallel envs, threads and episode length;
             `--env.episode_length` overrides the latter).
-        grid: "cpu" (about an hour per method here), "fine" (bigger machines) or "tiny" (tests).
+        grid: "cpu" (about an hour per method here on the door), "fine" (bigger machines) or "tiny" (tests);
+            MetaWorld's are `METAWORLD_GRIDS`.
         policies: Methods to sweep (names as in the benchmark).
         seed: Training seed whose checkpoints are swept.
-        axes: Which of "placement", "door_scale", "camera_arc".
+        axes: Which of "placement", "door_scale", "camera_arc" (MetaWorld: "placement" only).
+        tasks: MetaWorld tasks to map (default the five), one placement map per task and method.
         episodes: Episodes per cell; default the grid's.
         output_dir: Default `<benchmark_dir>/sweep/<grid>`, with `_<robot>` appended on another arm than the
             Panda and `_<knob>-<value>` for each other knob of the base env set.
@@ -150,40 +225,77 @@ class SweepConfig:
     """
 
     env: EnvConfig = field(default_factory=DoorEnv)
-    benchmark_dir: str = "outputs/benchmark/cpu"
+    benchmark_dir: str | None = None
     preset: str = "cpu"
     grid: str = "cpu"
     policies: list[str] = field(default_factory=lambda: list(DEFAULT_POLICIES))
     seed: int = 0
-    axes: list[str] = field(default_factory=lambda: list(AXES))
+    axes: list[str] | None = None
+    tasks: list[str] | None = None
     episodes: int | None = None
     output_dir: str | None = None
     report_only: bool = False
     local_jobs: int | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.env, DoorEnv):
-            raise ValueError(f"env must be the door env (--env.type=door), got --env.type={self.env.type!r}")
-        if self.env.obs_type != _door_defaults().obs_type:
+        if not isinstance(self.env, DoorEnv | MetaworldPointcloudEnvConfig):
+            raise ValueError(
+                "env must be the door env (--env.type=door) or MetaWorld (--env.type=metaworld_pointcloud), "
+                f"got --env.type={self.env.type!r}"
+            )
+        if self.env.obs_type != _defaults(type(self.env)).obs_type:
             raise ValueError(
                 f"env.obs_type is each method's in a sweep; leave it unset, got {self.env.obs_type!r}"
             )
-        if self.grid not in GRIDS:
-            raise ValueError(f"grid must be one of {sorted(GRIDS)}, got {self.grid!r}")
+        grids, axes = (METAWORLD_GRIDS, ["placement"]) if self.metaworld else (GRIDS, list(AXES))
+        if self.grid not in grids:
+            raise ValueError(f"grid must be one of {sorted(grids)}, got {self.grid!r}")
         if self.preset not in PRESETS:
             raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {self.preset!r}")
         unknown = sorted(set(self.policies) - set(METHODS))
         if unknown or not self.policies:
             raise ValueError(f"policies must be a non-empty subset of {sorted(METHODS)}, got {self.policies}")
-        if not self.axes or not set(self.axes) <= set(AXES):
-            raise ValueError(f"axes must be a non-empty subset of {list(AXES)}, got {self.axes}")
+        for name in self.policies:
+            if name in UNSUPPORTED_METHODS.get(self.env.type, {}):
+                reason = UNSUPPORTED_METHODS[self.env.type][name]
+                raise ValueError(f"{name} does not run on --env.type={self.env.type}: {reason}")
+        self.axes = list(axes) if self.axes is None else self.axes
+        if not self.axes or not set(self.axes) <= set(axes):
+            raise ValueError(f"axes must be a non-empty subset of {axes}, got {self.axes}")
         if self.episodes is not None and self.episodes < 1:
             raise ValueError(f"episodes must be >= 1, got {self.episodes}")
+        if self.benchmark_dir is None:
+            self.benchmark_dir = (
+                "outputs/benchmark/metaworld_cpu" if self.metaworld else "outputs/benchmark/cpu"
+            )
+        if not self.metaworld:
+            if self.tasks is not None:
+                raise ValueError("tasks are MetaWorld's (--env.type=metaworld_pointcloud)")
+            return
+        if self.env.task != _defaults(type(self.env)).task:
+            raise ValueError(
+                f"env.task: the sweep maps each of --tasks; leave it unset, got {self.env.task!r}"
+            )
+        choices = list(metaworld_tasks.TASKS)
+        self.tasks = list(choices) if self.tasks is None else self.tasks
+        if not self.tasks or not set(self.tasks) <= set(choices) or len(set(self.tasks)) < len(self.tasks):
+            raise ValueError(f"tasks must be a non-empty subset of {choices} (each once), got {self.tasks}")
+
+    @property
+    def metaworld(self) -> bool:
+        return isinstance(self.env, MetaworldPointcloudEnvConfig)
+
+    @property
+    def robot(self) -> str:
+        """The arm the cells are evaluated with."""
+        return METAWORLD_ROBOT if self.metaworld else self.env.robot
 
     @property
     def base_knobs(self) -> dict[str, object]:
-        """The knobs of `env` set to other than the door env's defaults, in the env config's order."""
-        return changed_knobs(self.env, skip=_SET_BY_THE_SWEEP)
+        """The knobs of `env` set to other than the env's defaults, in the env config's order."""
+        return changed_knobs(
+            self.env, skip=_SET_BY_THE_SWEEP_METAWORLD if self.metaworld else _SET_BY_THE_SWEEP
+        )
 
     @property
     def out(self) -> Path:
@@ -196,7 +308,12 @@ class SweepConfig:
 
     @property
     def n_episodes(self) -> int:
-        return self.episodes or GRIDS[self.grid].episodes
+        return self.episodes or (METAWORLD_GRIDS if self.metaworld else GRIDS)[self.grid].episodes
+
+    @property
+    def task_list(self) -> list[str | None]:
+        """The MetaWorld tasks, or the door's one world (None)."""
+        return list(self.tasks) if self.metaworld else [None]
 
     def benchmark(self) -> BenchmarkConfig:
         return BenchmarkConfig(
@@ -204,20 +321,32 @@ class SweepConfig:
             output_dir=self.benchmark_dir,
             policies=self.policies,
             local_jobs=self.local_jobs,
+            **({"env": MetaworldPointcloudEnvConfig(), "tasks": self.tasks} if self.metaworld else {}),
         )
 
-    def cell_dir(self, method: str, axis: str, cell: Cell) -> Path:
-        return self.out / "eval" / method / f"seed{self.seed}" / axis / cell.name
+    def cell_dir(self, method: str, axis: str, cell: Cell, task: str | None = None) -> Path:
+        """`eval/<method>/seed<S>/[<task>/]<axis>/<cell>`."""
+        seed_dir = self.out / "eval" / method / f"seed{self.seed}"
+        return (seed_dir / task if task else seed_dir) / axis / cell.name
 
 
-def cells(cfg: SweepConfig) -> dict[str, list[Cell]]:
-    """The cells of every selected axis, in the axis table's order."""
+def cells(cfg: SweepConfig, task: str | None = None) -> dict[str, list[Cell]]:
+    """The cells of every selected axis, in the axis table's order (MetaWorld: `task`'s placements)."""
+    if cfg.metaworld:
+        return {"placement": object_placement_cells(task, METAWORLD_GRIDS[cfg.grid])}
     return {axis: AXES[axis](GRIDS[cfg.grid]) for axis in AXES if axis in cfg.axes}
 
 
-def rejection(cfg: SweepConfig, cell: Cell) -> str | None:
-    """Why the door env refuses the cell's setting on the sweep's base env (its `ValueError`), or None when
-    it accepts it."""
+def rejection(cfg: SweepConfig, cell: Cell, task: str | None = None) -> str | None:
+    """Why the env refuses the cell's setting on the sweep's base env (its `ValueError`), or None when it
+    accepts it (MetaWorld: the placement checked against `task`'s range)."""
+    if cfg.metaworld:
+        kwargs = dict(cell.env_kwargs)
+        try:
+            metaworld_tasks.validate_placement(task, kwargs["object_xy"], kwargs["object_yaw_deg"])
+        except ValueError as error:
+            return str(error)
+        return None
     kwargs = {**cfg.env.scene_kwargs(), "obs_type": "state", **dict(cell.env_kwargs)}
     return _rejection(tuple(sorted(kwargs.items())))
 

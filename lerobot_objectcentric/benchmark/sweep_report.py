@@ -1,5 +1,7 @@
-"""The figures and numbers of `lerobot-door-sweep`: `sweep.json`, a placement map per method, the curves."""
+"""The figures and numbers of `lerobot-door-sweep`: `sweep.json`, a placement map per method (MetaWorld: per method
+and task), the curves."""
 
+import itertools
 import json
 import os
 import platform
@@ -14,7 +16,7 @@ import numpy as np
 from lerobot_objectcentric.benchmark.config import METHODS, TRAIN_ROBOT
 from lerobot_objectcentric.benchmark.jobs import EVAL_INFO
 from lerobot_objectcentric.benchmark.report import ARM_NAMES
-from lerobot_objectcentric.benchmark.sweep_config import GRIDS, SweepConfig, cells, rejection
+from lerobot_objectcentric.benchmark.sweep_config import GRIDS, METAWORLD_GRIDS, SweepConfig, cells, rejection
 
 
 def collect(cfg: SweepConfig) -> dict:
@@ -23,31 +25,42 @@ def collect(cfg: SweepConfig) -> dict:
     Returns:
         {"settings": ..., "methods": {method: {axis: [{**coords, "cell", "pc_success"}, ...]}},
         "missing": [cell folders without a result]}. A cell the env rejects has `pc_success` None and the
-        env's reason as `rejected`.
+        env's reason as `rejected`. On MetaWorld each row also names its `task`, and `settings` holds each
+        task's swept values (`task_values`).
     """
     methods, missing = {}, []
     for name in cfg.policies:
         per_axis = {}
-        for axis, axis_cells in cells(cfg).items():
-            rows = []
-            for cell in axis_cells:
-                reason = rejection(cfg, cell)
-                if reason is not None:
-                    rows.append({"cell": cell.name, **cell.coords, "pc_success": None, "rejected": reason})
-                    continue
-                info = cfg.cell_dir(name, axis, cell) / EVAL_INFO
-                if not info.exists():
-                    missing.append(str(info.parent.relative_to(cfg.out)))
-                    continue
-                success = json.loads(info.read_text())["overall"]["pc_success"]
-                rows.append({"cell": cell.name, **cell.coords, "pc_success": float(success)})
-            per_axis[axis] = rows
+        for task in cfg.task_list:
+            for axis, axis_cells in cells(cfg, task).items():
+                rows = per_axis.setdefault(axis, [])
+                of = {"task": task} if task else {}
+                for cell in axis_cells:
+                    reason = rejection(cfg, cell, task)
+                    if reason is not None:
+                        rows.append(
+                            {"cell": cell.name, **of, **cell.coords, "pc_success": None, "rejected": reason}
+                        )
+                        continue
+                    info = cfg.cell_dir(name, axis, cell, task) / EVAL_INFO
+                    if not info.exists():
+                        missing.append(str(info.parent.relative_to(cfg.out)))
+                        continue
+                    success = json.loads(info.read_text())["overall"]["pc_success"]
+                    rows.append({"cell": cell.name, **of, **cell.coords, "pc_success": float(success)})
         methods[name] = per_axis
+    grid = (METAWORLD_GRIDS if cfg.metaworld else GRIDS)[cfg.grid]
+    per_task = (
+        {"tasks": cfg.tasks, "task_values": {task: grid.axis_values(task) for task in cfg.tasks}}
+        if cfg.metaworld
+        else {}
+    )
     settings = {
         "grid": cfg.grid,
-        "grid_values": GRIDS[cfg.grid].__dict__ | {"episodes": cfg.n_episodes},
+        "grid_values": grid.__dict__ | {"episodes": cfg.n_episodes},
+        **per_task,
         "seed": cfg.seed,
-        "robot": cfg.env.robot,
+        "robot": cfg.robot,
         # The base env's knobs other than the door env's defaults (`SweepConfig.env`).
         "env": cfg.base_knobs,
         # Relative to the sweep folder, so the file does not name the machine that ran it.
@@ -57,17 +70,21 @@ def collect(cfg: SweepConfig) -> dict:
     return {"settings": settings, "methods": methods, "missing": missing}
 
 
-def placement_map(results: dict, method: str, path: Path) -> None:
-    """Heat map of success over (x, y), one panel per door yaw, numbers in the cells."""
-    rows = results["methods"][method].get("placement", [])
-    grid = results["settings"]["grid_values"]
+def placement_map(results: dict, method: str, path: Path, task: str | None = None) -> None:
+    """Heat map of success over (x, y), one panel per door (MetaWorld: `task`'s object) yaw, numbers in the
+    cells; on MetaWorld a cell inside MetaWorld's own placement range is marked `*`."""
+    rows = [r for r in results["methods"][method].get("placement", []) if r.get("task") == task]
+    grid = results["settings"]["task_values"][task] if task else results["settings"]["grid_values"]
     xs, ys, yaws = list(grid["x"]), list(grid["y"]), list(grid["yaw"])
+    what = "object" if task else "door"
     fig, axes = plt.subplots(1, len(yaws), figsize=(3.2 * len(yaws), 3.2), squeeze=False, sharey=True)
     for ax, yaw in zip(axes[0], yaws, strict=True):
-        image, rejected = np.full((len(xs), len(ys)), np.nan), set()
+        image, rejected, inside = np.full((len(xs), len(ys)), np.nan), set(), set()
         for row in rows:
             if row["yaw_deg"] == yaw:
                 cell = xs.index(row["x"]), ys.index(row["y"])
+                if row.get("in_metaworld_range"):
+                    inside.add(cell)
                 if row["pc_success"] is None:
                     rejected.add(cell)
                 else:
@@ -76,20 +93,27 @@ def placement_map(results: dict, method: str, path: Path) -> None:
         for (i, j), value in np.ndenumerate(image):
             # "x": the env rejects the placement (the door through the arm); "-": not evaluated yet.
             text = "x" if (i, j) in rejected else "-" if np.isnan(value) else f"{value:.0f}"
-            ax.text(j, i, text, ha="center", va="center", fontsize=8)
-        ax.set_xticks(range(len(ys)), [f"{y:+.2f}" for y in ys], fontsize=7)
-        ax.set_yticks(range(len(xs)), [f"{x:.2f}" for x in xs], fontsize=7)
-        ax.set_xlabel("door y [m]")
+            ax.text(j, i, text + ("*" if (i, j) in inside else ""), ha="center", va="center", fontsize=8)
+        if task:  # MetaWorld's cells lie at fractions of each task's range: 0.875, 0.075
+            ax.set_xticks(range(len(ys)), [f"{y:+.3f}".rstrip("0").rstrip(".") for y in ys], fontsize=7)
+            ax.set_yticks(range(len(xs)), [f"{x:+.3f}".rstrip("0").rstrip(".") for x in xs], fontsize=7)
+        else:
+            ax.set_xticks(range(len(ys)), [f"{y:+.2f}" for y in ys], fontsize=7)
+            ax.set_yticks(range(len(xs)), [f"{x:.2f}" for x in xs], fontsize=7)
+        ax.set_xlabel(f"{what} y [m]")
         ax.set_title(f"yaw {yaw:+.0f} deg", fontsize=9)
-    axes[0][0].set_ylabel("door x [m]")
+    axes[0][0].set_ylabel(f"{what} x [m]")
     label = METHODS[method].label if method in METHODS else method
     robot = results["settings"]["robot"]
-    arm = "" if robot == TRAIN_ROBOT else f" on the {ARM_NAMES.get(robot, robot)}"
+    arm = "" if robot == TRAIN_ROBOT or task else f" on the {ARM_NAMES.get(robot, robot)}"
     episodes = results["settings"]["grid_values"]["episodes"]
-    fig.suptitle(
-        f"{label}{arm}: success [%] per door placement ({episodes} episodes per cell; x: door through the arm)",
-        fontsize=10,
+    title = (
+        f"{label}, {task}: success [%] per object placement ({episodes} episodes per cell; "
+        "*: position inside MetaWorld's own range)"
+        if task
+        else f"{label}{arm}: success [%] per door placement ({episodes} episodes per cell; x: door through the arm)"
     )
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -119,9 +143,10 @@ def write(cfg: SweepConfig) -> dict:
     """Write `sweep.json` and the figures of the finished cells into the sweep folder."""
     results = collect(cfg)
     (cfg.out / "sweep.json").write_text(json.dumps(results, indent=2))
-    for method in cfg.policies:
-        if results["methods"][method].get("placement"):
-            placement_map(results, method, cfg.out / f"placement_map_{method}.png")
+    for method, task in itertools.product(cfg.policies, cfg.task_list):
+        if any(r.get("task") == task for r in results["methods"][method].get("placement", [])):
+            name = f"placement_map_{method}_{task}.png" if task else f"placement_map_{method}.png"
+            placement_map(results, method, cfg.out / name, task)
     if "door_scale" in cfg.axes:
         curves(results, "door_scale", "door_scale", "door scale (at placement 1)", cfg.out / "door_scale.png")
     if "camera_arc" in cfg.axes:

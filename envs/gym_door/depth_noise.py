@@ -42,6 +42,7 @@ Numbers of the `REALSENSE_D435` preset and where they come from:
   Reconstruction and Tracking" (3DIMPVT 2012), where depth errors grow sharply past about 70 deg.
 """
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,22 +85,29 @@ class StereoDepthNoise:
         """(H, W) bool: pixels the right imager cannot see (the occlusion and left-border bands)."""
         disparity = intrinsics.fx * self.baseline / np.maximum(depth, 1e-6)
         right_column = np.arange(depth.shape[1]) - disparity  # where each pixel lands in the right image
-        # Smallest right-image column of the pixels strictly right of each pixel, along its row.
-        flipped = np.minimum.accumulate(right_column[:, ::-1], axis=1)[:, ::-1]
-        right_of = np.concatenate([flipped[:, 1:], np.full((depth.shape[0], 1), np.inf)], axis=1)
+        # Smallest right-image column of the pixels strictly right of each pixel, along its row (a running
+        # minimum from the right, written straight into place).
+        right_of = np.empty_like(right_column)
+        right_of[:, -1] = np.inf
+        np.minimum.accumulate(right_column[:, :0:-1], axis=1, out=right_of[:, -2::-1])
         return (right_of <= right_column) | (right_column < -0.5)
 
     def edges(self, depth: np.ndarray) -> np.ndarray:
         """(H, W) bool: pixels with a 4-neighbour whose depth differs by more than `edge_jump` of theirs."""
+        depth = np.asarray(depth)
+        return self._edges(depth, [np.diff(depth, axis=axis) for axis in (0, 1)])
+
+    def _edges(self, depth: np.ndarray, steps: list[np.ndarray]) -> np.ndarray:
+        """`edges` from the depth's differences between neighbours (`np.diff` along axes 0 and 1)."""
         edge = np.zeros(depth.shape, dtype=bool)
-        for axis in (0, 1):
+        for axis, step in enumerate(steps):
             before = [slice(None)] * 2
             after = [slice(None)] * 2
             before[axis], after[axis] = slice(None, -1), slice(1, None)
             first, second = depth[tuple(before)], depth[tuple(after)]  # views, no copies
-            step = np.abs(second - first) > self.edge_jump * np.minimum(first, second)
-            edge[tuple(before)] |= step
-            edge[tuple(after)] |= step
+            jump = np.abs(step) > self.edge_jump * np.minimum(first, second)
+            edge[tuple(before)] |= jump
+            edge[tuple(after)] |= jump
         return edge
 
     def incidence_deg(self, depth: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
@@ -115,20 +123,42 @@ class StereoDepthNoise:
         the neighbour nearer in depth, so a pixel at a depth edge gets the normal of its own surface, not a
         grazing one across the step."""
         z = np.asarray(depth, dtype=np.float64)
+        return self._incidence_cosine(z, intrinsics, [np.diff(z, axis=axis) for axis in (0, 1)])
+
+    def _incidence_cosine(self, z: np.ndarray, intrinsics: Intrinsics, steps: list[np.ndarray]) -> np.ndarray:
+        """`incidence_cosine` of the float64 depth z from its differences (`np.diff` along axes 0 and 1), in
+        place where it can be (the same arithmetic, fewer temporaries)."""
         fx, fy = intrinsics.fx, intrinsics.fy
-        a = (np.arange(z.shape[1]) - intrinsics.cx) / fx
-        b = ((np.arange(z.shape[0]) - intrinsics.cy) / fy)[:, None]
-        z_u, z_v = _one_sided_gradient(z, axis=1), _one_sided_gradient(z, axis=0)
-        nx, ny = -z_u / fy, -z_v / fx
-        nz = a * z_u / fy + b * z_v / fx + z / (fx * fy)
-        normal = np.sqrt(nx * nx + ny * ny + nz * nz) * np.sqrt(a * a + b * b + 1.0)
-        cosine = np.abs(z / (fx * fy)) / np.maximum(normal, 1e-300)
-        return np.clip(cosine, 0.0, 1.0)
+        a, b, ray_norm = _ray_terms(intrinsics, z.shape)
+        z_v, z_u = _one_sided_gradient(steps[0], axis=0), _one_sided_gradient(steps[1], axis=1)
+        scaled = z / (fx * fy)
+        # |normal|^2 = nx^2 + ny^2 + nz^2, nx = -z_u / fy and ny = -z_v / fx (their squares drop the signs).
+        nz = a * z_u
+        nz /= fy
+        term = b * z_v
+        term /= fx
+        nz += term
+        nz += scaled
+        np.divide(z_u, fy, out=z_u)
+        norm = np.square(z_u, out=z_u)
+        np.divide(z_v, fx, out=z_v)
+        norm += np.square(z_v, out=z_v)
+        norm += np.square(nz, out=nz)
+        normal = np.sqrt(norm, out=norm)
+        normal *= ray_norm
+        cosine = np.abs(scaled, out=scaled)
+        cosine /= np.maximum(normal, 1e-300, out=normal)
+        return np.clip(cosine, 0.0, 1.0, out=cosine)
 
     def hole_probability(self, depth: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
         """(H, W) probability in [0, 1] that each pixel is a hole (all causes but noise; see `apply`)."""
+        depth = np.asarray(depth)
+        z = depth.astype(np.float64, copy=False)
+        # The differences between neighbours, shared by the edges (of a float64 depth) and the incidence.
+        steps = [np.diff(z, axis=axis) for axis in (0, 1)]
+        edges = self._edges(depth, steps) if depth.dtype == np.float64 else self.edges(depth)
         # The angle (an arccos) only where the ramp can be above 0: the pixels seen at more than its start.
-        cosine = self.incidence_cosine(depth, intrinsics)
+        cosine = self._incidence_cosine(z, intrinsics, steps)
         steep = cosine < np.cos(np.deg2rad(self.grazing_start_deg))
         ramp = (np.rad2deg(np.arccos(cosine[steep])) - self.grazing_start_deg) / (
             self.grazing_end_deg - self.grazing_start_deg
@@ -136,10 +166,14 @@ class StereoDepthNoise:
         grazing = np.zeros(cosine.shape)
         grazing[steep] = np.clip(ramp, 0.0, 1.0)
         edge_band = min(1.0, self.edge_band_px * intrinsics.fx / self.native_focal_px)
-        edge = np.where(self.edges(depth), edge_band, 0.0)
-        keep = (1.0 - grazing) * (1.0 - edge)
+        # 1 - (1 - grazing) (1 - edge) on the pixels with either; exactly 0 on the others.
+        either = steep | edges
+        edge = np.where(edges[either], edge_band, 0.0)
+        probability = np.zeros(cosine.shape)
+        probability[either] = 1.0 - (1.0 - grazing[either]) * (1.0 - edge)
         certain = self.occluded(depth, intrinsics) | (depth < self.min_depth) | (depth > self.max_depth)
-        return np.where(certain, 1.0, 1.0 - keep)
+        probability[certain] = 1.0
+        return probability
 
     def apply(self, depth: np.ndarray, intrinsics: Intrinsics, rng: np.random.Generator) -> np.ndarray:
         """A noisy copy of the exact depth image (H, W) [m] along the optical axis: float32, holes are 0.
@@ -148,19 +182,42 @@ class StereoDepthNoise:
         """
         depth = np.asarray(depth, dtype=np.float64)
         hole = rng.random(depth.shape) < self.hole_probability(depth, intrinsics)
-        noisy = depth + self.sigma(depth) * rng.standard_normal(depth.shape)
-        noisy = np.rint(noisy / self.depth_unit) * self.depth_unit
-        return np.where(hole | (noisy <= 0.0), 0.0, noisy).astype(np.float32)
+        noisy = self.sigma(depth)
+        noisy *= rng.standard_normal(depth.shape)
+        noisy += depth
+        noisy /= self.depth_unit
+        np.rint(noisy, out=noisy)
+        noisy *= self.depth_unit
+        hole |= noisy <= 0.0
+        noisy[hole] = 0.0
+        return noisy.astype(np.float32)
 
 
-def _one_sided_gradient(z: np.ndarray, axis: int) -> np.ndarray:
-    """Derivative of the image z (H, W) along `axis` (0 rows, 1 columns) by the one-sided difference whose step
-    is smaller (the image border uses its inner neighbour)."""
-    step = np.diff(z, axis=axis)
-    first, last = np.take(step, [0], axis=axis), np.take(step, [-1], axis=axis)
-    forward = np.concatenate([step, last], axis=axis)
-    backward = np.concatenate([first, step], axis=axis)
-    return np.where(np.abs(forward) <= np.abs(backward), forward, backward)
+@functools.lru_cache(maxsize=8)
+def _ray_terms(intrinsics: Intrinsics, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-pixel constants of `incidence_cosine` for an image of `shape`: a (W,), b (H, 1) and the rays' norm
+    sqrt(a^2 + b^2 + 1) (H, W), made once per camera (read-only)."""
+    a = (np.arange(shape[1]) - intrinsics.cx) / intrinsics.fx
+    b = ((np.arange(shape[0]) - intrinsics.cy) / intrinsics.fy)[:, None]
+    ray_norm = np.sqrt(a * a + b * b + 1.0)
+    for array in (a, b, ray_norm):
+        array.flags.writeable = False
+    return a, b, ray_norm
+
+
+def _one_sided_gradient(step: np.ndarray, axis: int) -> np.ndarray:
+    """Derivative of an image (H, W) along `axis` (0 rows, 1 columns), from its differences `step` along it
+    (`np.diff`), by the one-sided difference whose step is smaller (the image border uses its inner
+    neighbour); a new array."""
+    shape = list(step.shape)
+    shape[axis] += 1
+    gradient = np.empty(shape)
+    out, diff = np.moveaxis(gradient, axis, 0), np.moveaxis(step, axis, 0)  # views along the axis
+    out[0], out[-1] = diff[0], diff[-1]
+    np.copyto(out[1:-1], diff[:-1])  # backward, then forward where its step is no larger
+    magnitude = np.abs(diff)
+    np.copyto(out[1:-1], diff[1:], where=magnitude[1:] <= magnitude[:-1])
+    return gradient
 
 
 REALSENSE_D435 = StereoDepthNoise(

@@ -25,6 +25,8 @@ START_POSE_DRAWS = 50  # draws of a reachable start pose at reset before giving 
 GRASP_OFFSET_RANGE = 0.02  # [m] the grasp point is drawn uniformly within +-this along the bar, per episode
 # [m] deepest door-arm penetration at home that counts as touching, not overlapping
 DOOR_ARM_TOLERANCE = 0.001
+# [m] a crop box whose floor is above this leaves out the rendered floor's exact points (z = 0 to ~2 um)
+FLOOR_CLEARANCE = 0.001
 
 
 class DoorEnv(gym.Env):
@@ -392,7 +394,7 @@ class DoorEnv(gym.Env):
     def _sense(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Render depth + segmentation; return the depth [m] and the door and scene clouds (float32)."""
         # The exact clouds of the mask crop the floor away: only the full observation's depth image shows it.
-        floor = self.obs_type == "full" or self._floor_in_clouds
+        floor = self.obs_type == "full" or (self._floor_in_clouds and not self._floor_left_out())
         depth, geom_ids = self._get_renderer().depth_and_geoms(self.data, *self.cloud_size, floor=floor)
         drawn = geom_ids >= 0
         if self.depth_noise is not None:
@@ -421,6 +423,12 @@ class DoorEnv(gym.Env):
         cloud = sensing.farthest_point_sample(door_points, self.num_points, self.np_random)
         scene_cloud = sensing.farthest_point_sample(points[seen], self.scene_num_points, self.np_random)
         return depth, cloud, scene_cloud
+
+    def _floor_left_out(self) -> bool:
+        """Whether the clouds' render may leave out the floor that the camera sees: with exact depth and no depth
+        image in the observations, the floor's points (z = 0, within a few um) lie below the crop box and the
+        scene box (both above `FLOOR_CLEARANCE`), so the clouds are the same without it, and cheaper."""
+        return self.depth_noise is None and not self.obs_depth and self.crop_box_low[2] > FLOOR_CLEARANCE
 
     def _intrinsics(self) -> sensing.Intrinsics:
         return sensing.mujoco_intrinsics(self.model.cam_fovy[self._camera_id], *self.cloud_size)

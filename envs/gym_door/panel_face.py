@@ -36,10 +36,23 @@ def densest_slab(footprint: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """Sorted indices of the footprint's points (N, 2) in the densest slab `FACE_SLAB_WIDTH` wide across
     `normal` (2,)."""
     across = footprint @ normal
-    order = np.argsort(across, kind="stable")
-    ends = np.searchsorted(across[order], across[order] + FACE_SLAB_WIDTH, side="right")
-    first = int(np.argmax(ends - np.arange(len(order))))
-    return np.sort(order[first : ends[first]])
+    ordered = np.sort(across)
+    low = ordered[_densest_start(ordered)]
+    # The slab is every point from its first value on: a value sorted before it is smaller (`_densest_start`).
+    return np.flatnonzero((across >= low) & (across <= low + FACE_SLAB_WIDTH))
+
+
+def _densest_start(ordered: np.ndarray) -> int:
+    """Index of the first value of the densest window `FACE_SLAB_WIDTH` wide in the sorted values (N,): the
+    first of its equal values, as the window from an equal value later on holds fewer."""
+    ends = np.searchsorted(ordered, ordered + FACE_SLAB_WIDTH, side="right")
+    return int(np.argmax(ends - np.arange(len(ordered))))
+
+
+def _densest_count(ordered: np.ndarray) -> int:
+    """How many of the sorted values (N,) the densest window `FACE_SLAB_WIDTH` wide holds."""
+    ends = np.searchsorted(ordered, ordered + FACE_SLAB_WIDTH, side="right")
+    return int((ends - np.arange(len(ordered))).max())
 
 
 def refine_face(footprint: np.ndarray, direction: np.ndarray, sign=towards_handle) -> np.ndarray:
@@ -79,7 +92,9 @@ def face_normal(footprint: np.ndarray) -> np.ndarray:
     sample = footprint[::FACE_SEARCH_STRIDE]
     angles = np.linspace(0.0, np.pi, FACE_DIRECTIONS, endpoint=False)
     directions = np.column_stack([np.cos(angles), np.sin(angles)])
-    counts = [len(densest_slab(sample, np.array([-d[1], d[0]]))) for d in directions]
+    # One sort for all directions (the slabs' sizes need the sorted values only, not their order).
+    ordered = np.sort(np.stack([sample @ np.array([-d[1], d[0]]) for d in directions]), axis=1)
+    counts = [_densest_count(row) for row in ordered]
     direction = refine_face(footprint, directions[int(np.argmax(counts))], sign=lambda _, normal: normal)
     return np.array([-direction[1], direction[0]])
 

@@ -12,7 +12,8 @@ camera does not have.
 - Boxes, spheres, capsules and cylinders by their exact distance formulas.
 - A point is the robot's when its distance outside a geom (for meshes: the largest plane violation) is at most
   `margin`. Each geom's inflated bounding sphere, then its inflated bounding box in its own frame, preselect
-  the points it tests, vectorised over all (point, geom) pairs; only the exact tests loop over the geoms.
+  the points it tests, vectorised over all (point, geom) pairs; the exact tests take one matrix product per
+  mesh and one vectorised formula per primitive type.
 
 The gripper's linkage (driver, coupler, spring link, follower on each side) follows its opening: the joint
 positions are the arm's joints [rad] and the pad distance [m] (as `agent_pos[9]`), and a table of the linkage's
@@ -134,6 +135,10 @@ class SelfFilter:
             for i, g in enumerate(geoms)
             if self._types[i] == mujoco.mjtGeom.mjGEOM_MESH
         }
+        # The exact tests: one matrix product per mesh (its own planes), one vectorised formula per primitive
+        # type over all its geoms' pairs at once (`_distance_outside`).
+        self._meshes = [i for i in range(len(geoms)) if self._types[i] == mujoco.mjtGeom.mjGEOM_MESH]
+        self._primitive_kinds = sorted({int(t) for t in self._types} - {int(mujoco.mjtGeom.mjGEOM_MESH)})
         self._pos = np.zeros((len(geoms), 3))
         self._rot = np.tile(np.eye(3), (len(geoms), 1, 1))
 
@@ -178,36 +183,44 @@ class SelfFilter:
         geom, point = np.nonzero((squared <= np.square(self._radius)[None]).T)  # sorted by geom
         # Every pair's point in its geom's frame at once (R^T (p - c), written out: einsum is slower here),
         # then the geom's inflated bounding box in its frame: a tighter cut than the sphere, before the planes.
-        offset, rot = near[point] - self._pos[geom], self._rot[geom]
-        local = offset[:, :1] * rot[:, 0] + offset[:, 1:2] * rot[:, 1] + offset[:, 2:] * rot[:, 2]
-        box = self._box[geom]
-        keep = np.all((local >= box[:, 0]) & (local <= box[:, 1]), axis=1)
+        offset, rot = near[point], self._rot.reshape(-1, 9)[geom]  # rot: each pair's R row by row
+        offset -= self._pos[geom]
+        local = offset[:, :1] * rot[:, 0:3]
+        local += offset[:, 1:2] * rot[:, 3:6]
+        local += offset[:, 2:] * rot[:, 6:9]
+        within = (local >= self._box[geom, 0]) & (local <= self._box[geom, 1])
+        keep = within[:, 0] & within[:, 1] & within[:, 2]
         geom, point, local = geom[keep], point[keep], local[keep]
-        bounds = np.searchsorted(geom, np.arange(len(self.geoms) + 1))
         outside = np.empty(len(geom))
-        for g in np.flatnonzero(np.diff(bounds)):  # each geom's pairs are one run of the sorted pairs
-            run = slice(bounds[g], bounds[g + 1])
-            outside[run] = self._distance_outside(g, local[run])
+        bounds = np.searchsorted(geom, np.arange(len(self.geoms) + 1))
+        # Meshes: the largest plane violation (at most the distance); each geom's pairs are one run of the pairs.
+        for g in self._meshes:
+            if bounds[g] < bounds[g + 1]:
+                run = slice(bounds[g], bounds[g + 1])
+                normals, offsets = self._planes[g]  # (3, F) and (F,)
+                outside[run] = (local[run] @ normals + offsets).max(axis=1)
+        kinds = self._types[geom]
+        for kind in self._primitive_kinds:
+            pairs = np.flatnonzero(kinds == kind)
+            if len(pairs):
+                outside[pairs] = _distance_outside(kind, local[pairs], self._size[geom[pairs]])
         inside[candidates[point[outside <= self.margin]]] = True
         return inside
 
-    def _distance_outside(self, g: int, local: np.ndarray) -> np.ndarray:
-        """Distance [m] of points (n, 3) in geom g's frame outside it (<= 0 inside; meshes: the largest plane
-        violation, which is at most the distance)."""
-        kind, size = self._types[g], self._size[g]
-        if kind == mujoco.mjtGeom.mjGEOM_MESH:
-            normal, offset = self._planes[g]  # (3, F) and (F,)
-            return (local @ normal + offset).max(axis=1)
-        if kind == mujoco.mjtGeom.mjGEOM_BOX:
-            return np.sqrt(_norm2(np.maximum(np.abs(local) - size, 0.0)))
-        if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-            return np.sqrt(_norm2(local)) - size[0]
-        if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            axial = np.clip(local[:, 2], -size[1], size[1])
-            return np.hypot(np.hypot(local[:, 0], local[:, 1]), local[:, 2] - axial) - size[0]
-        radial = np.hypot(local[:, 0], local[:, 1]) - size[0]  # cylinder
-        axial = np.abs(local[:, 2]) - size[1]
-        return np.where((radial > 0) & (axial > 0), np.hypot(radial, axial), np.maximum(radial, axial))
+
+def _distance_outside(kind: int, local: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Distance [m] of points (n, 3) in their primitive geom's frame outside it (<= 0 inside), each point with
+    its geom's MuJoCo size (n, 3); all the geoms of type `kind` (box, sphere, capsule, cylinder) at once."""
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return np.sqrt(_norm2(np.maximum(np.abs(local) - size, 0.0)))
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return np.sqrt(_norm2(local)) - size[:, 0]
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        axial = np.clip(local[:, 2], -size[:, 1], size[:, 1])
+        return np.hypot(np.hypot(local[:, 0], local[:, 1]), local[:, 2] - axial) - size[:, 0]
+    radial = np.hypot(local[:, 0], local[:, 1]) - size[:, 0]  # cylinder
+    axial = np.abs(local[:, 2]) - size[:, 1]
+    return np.where((radial > 0) & (axial > 0), np.hypot(radial, axial), np.maximum(radial, axial))
 
 
 def _norm2(vectors: np.ndarray) -> np.ndarray:

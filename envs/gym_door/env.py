@@ -53,7 +53,8 @@ class DoorEnv(gym.Env):
     else is in the box (the door frame in the panel's plane) stays. `depth_noise`
     "realsense_d435" gives the rendered depth a stereo camera's errors and holes before anything is made
     from it (both clouds and the depth image; `gym_door.depth_noise`). With either, the sensing render draws
-    the floor, as a camera sees it, and the scene cloud cuts it at the crop box's low z when there is noise.
+    the floor, as a camera sees it (except for a crop from exact depth without `obs_depth`, whose clouds the floor
+    cannot change), and the scene cloud cuts it at the crop box's low z when there is noise.
 
     Reward: 1.0 on every step once the door has been >= 25 deg open, else 0.0. With `terminate_on_success`
     (the default, as in gym-aloha and gym-pusht) an episode terminates at the first such step, so an
@@ -164,8 +165,9 @@ class DoorEnv(gym.Env):
         self.crop_behind_face = sensing.validate_behind_face(crop_behind_face)
         self.self_filter = SelfFilter(robot, self_filter_margin) if cloud_source == "crop" else None
         self.obs_joint_positions, self.obs_depth = obs_joint_positions, obs_depth
-        # A camera sees the floor: drawn in the clouds' render unless the segmentation mask makes the door cloud
-        # from exact depth (then leaving it out gives the same clouds, faster: `gym_door.rendering`).
+        # A camera sees the floor: drawn in the clouds' render unless the depth is exact and the floor can change
+        # neither cloud (the mask's door cloud; a crop without a depth observation, `_floor_left_out`): leaving it
+        # out then gives the same clouds, faster (`gym_door.rendering`).
         self._floor_in_clouds = cloud_source == "crop" or self.depth_noise is not None
         self._scene_box_low = sensing.SCENE_BOX_LOW.copy()
         if self.depth_noise is not None:  # the floor's noisy points reach above the exact cut

@@ -4,6 +4,8 @@ The policy's door frame (`lerobot_objectcentric.geometry.door_rotation_from_poin
 both fit the face this way, so they cannot disagree about where the panel is.
 """
 
+from collections.abc import Callable
+
 import numpy as np
 
 # Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
@@ -42,20 +44,26 @@ def densest_slab(footprint: np.ndarray, normal: np.ndarray) -> np.ndarray:
     return np.flatnonzero((across >= low) & (across <= low + FACE_SLAB_WIDTH))
 
 
+def _window_counts(ordered: np.ndarray) -> np.ndarray:
+    """How many of the sorted values (N,) each window `FACE_SLAB_WIDTH` wide, starting at each value, holds."""
+    return np.searchsorted(ordered, ordered + FACE_SLAB_WIDTH, side="right") - np.arange(len(ordered))
+
+
 def _densest_start(ordered: np.ndarray) -> int:
-    """Index of the first value of the densest window `FACE_SLAB_WIDTH` wide in the sorted values (N,): the
-    first of its equal values, as the window from an equal value later on holds fewer."""
-    ends = np.searchsorted(ordered, ordered + FACE_SLAB_WIDTH, side="right")
-    return int(np.argmax(ends - np.arange(len(ordered))))
+    """Index of the first value of the densest window in the sorted values (N,): the first of its equal
+    values, as the window from an equal value later on holds fewer."""
+    return int(np.argmax(_window_counts(ordered)))
 
 
-def _densest_count(ordered: np.ndarray) -> int:
-    """How many of the sorted values (N,) the densest window `FACE_SLAB_WIDTH` wide holds."""
-    ends = np.searchsorted(ordered, ordered + FACE_SLAB_WIDTH, side="right")
-    return int((ends - np.arange(len(ordered))).max())
+def _unsigned(_points: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    return normal
 
 
-def refine_face(footprint: np.ndarray, direction: np.ndarray, sign=towards_handle) -> np.ndarray:
+def refine_face(
+    footprint: np.ndarray,
+    direction: np.ndarray,
+    sign: Callable[[np.ndarray, np.ndarray], np.ndarray] = towards_handle,
+) -> np.ndarray:
     """The face's direction (2,) along the floor, refined from `direction`: fit the densest slab across it
     again until the slab stops changing, so the slab converges onto the face. `sign` orients each normal
     before its slab is taken (the slab's tie-breaking follows it)."""
@@ -94,8 +102,8 @@ def face_normal(footprint: np.ndarray) -> np.ndarray:
     directions = np.column_stack([np.cos(angles), np.sin(angles)])
     # One sort for all directions (the slabs' sizes need the sorted values only, not their order).
     ordered = np.sort(np.stack([sample @ np.array([-d[1], d[0]]) for d in directions]), axis=1)
-    counts = [_densest_count(row) for row in ordered]
-    direction = refine_face(footprint, directions[int(np.argmax(counts))], sign=lambda _, normal: normal)
+    counts = [int(_window_counts(row).max()) for row in ordered]
+    direction = refine_face(footprint, directions[int(np.argmax(counts))], sign=_unsigned)
     return np.array([-direction[1], direction[0]])
 
 

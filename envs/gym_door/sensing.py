@@ -3,8 +3,8 @@
 One implementation for the simulator and a real camera: the env deprojects its rendered depth with
 `deproject` (a MuJoCo camera's intrinsics from `mujoco_intrinsics`), and `cloud_source="crop"` makes the
 door cloud with `crop_door_points` (crop box, floor cut, the robot's own points removed by
-`gym_door.self_filter`, what lies behind the door's face cut by `gym_door.panel_face`), the same functions the `objectcentric_depth_to_cloud` processor step runs on a real
-camera's frames.
+`gym_door.self_filter`, what lies behind the door's face cut by `gym_door.panel_face`), the same functions the
+`objectcentric_depth_to_cloud` processor step runs on a real camera's frames.
 """
 
 from collections.abc import Callable
@@ -160,8 +160,8 @@ def crop_door_points(
     """The door cloud of `cloud_source="crop"` before sampling: the points (N, 3) [m, base frame] inside the crop
     box [box_low, box_high] (whose floor is its low z) that `is_robot` (a placed `SelfFilter.contains`) does
     not claim, less those more than `behind_face` [m] behind the door's face as seen from `camera_position`
-    (3,) (`panel_face.points_behind_face`: the door frame behind an opened panel; None keeps them). Whatever else is in
-    the box (the door frame in the panel's plane) stays."""
+    (3,) (`panel_face.points_behind_face`: the door frame behind an opened panel; None keeps them). Whatever
+    else is in the box (the door frame in the panel's plane) stays."""
     points = points[in_box(points, box_low, box_high)]
     points = points[~is_robot(points)]
     if behind_face is None:

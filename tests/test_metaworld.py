@@ -12,6 +12,7 @@ from lerobot_objectcentric.metaworld import record as mw_record
 from lerobot_objectcentric.metaworld import tasks
 from lerobot_objectcentric.metaworld.config import MetaworldPointcloudEnvConfig
 from lerobot_objectcentric.metaworld.env import (
+    CONTACT_ONSET_M,
     MetaworldPointcloudEnv,
     metaworld_action_to_pose,
     pose_to_metaworld_action,
@@ -179,6 +180,51 @@ def test_recorder_backend_records_a_replayable_demo():
     assert info["is_success"]
     env.close()
     replay.close()
+
+
+def test_contact_label_is_where_the_expert_moves_the_handle_not_where_it_brushed_it():
+    """Issue 38: handle-pull's expert grazes the grip on its way (seeds 2, 7, 11: 8-11 cm to the side of
+    `handleRight`) before it lifts the grip at `handleRight`'s x; the label is the touch that lifts it."""
+    cfg = MetaworldPointcloudEnvConfig(task="handle-pull-v3", obs_type="state")
+    mw_record.apply_record_defaults(cfg)
+    env = cfg.make_env(terminate_on_success=True)
+    for seed in (2, 7, 11):
+        env.reset(seed=seed)
+        data = env._env.data
+        touches = []
+        for _ in range(200):
+            *_, terminated, _, info = env.step(
+                env.metaworld_target(env.expert_policy.get_action(env.raw_observation))
+            )
+            touches.append(env.contact_point())
+            if terminated:
+                break
+        assert info["is_success"] and env.contact_fixed
+        handle = data.site("handleRight").xpos
+        first = next(p for p in touches if np.isfinite(p).all())
+        # The first touch lay far to the side, the label lies at the lifting place, on the grip's front face.
+        assert abs(first[0] - handle[0]) > 0.06
+        offset = env.contact_point() - handle
+        assert abs(offset[0]) < 0.03 and -0.025 < offset[1] < -0.01 and abs(offset[2]) < 0.02
+    env.close()
+
+
+def test_contact_label_is_fixed_when_the_object_starts_to_move():
+    env = MetaworldPointcloudEnv(task="drawer-open-v3", obs_type="state", terminate_on_success=True)
+    env.reset(seed=0)
+    assert env.contact is None and not env.contact_fixed and np.isnan(env.contact_point()).all()
+    error0, fixed_at = env.success_error(), None
+    for t in range(200):
+        *_, terminated, _, _ = env.step(
+            env.metaworld_target(env.expert_policy.get_action(env.raw_observation))
+        )
+        if fixed_at is None and env.contact_fixed:
+            fixed_at, label = t, env.contact
+            assert error0 - env.success_error() >= CONTACT_ONSET_M
+        if terminated:
+            break
+    assert fixed_at is not None and env.contact == label  # not replaced by later touches
+    env.close()
 
 
 def test_recorder_defaults_fill_only_the_knobs_left_unset():

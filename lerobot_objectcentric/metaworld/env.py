@@ -26,6 +26,9 @@ SCENE_BOX_LOW = np.array([-0.6, 0.2, 0.005])
 SCENE_BOX_HIGH = np.array([0.6, 1.2, 1.0])
 HAND_BODY = "hand"
 GRIPPER_ROOT_BODY = "right_hand"  # the wrist and everything on it: the window policy pushes with the wrist
+# [m] Shrink of the task's success error (`tasks.success_error`) at which the object counts as moved: the
+# gripper's touch then is the contact label. Above the 0.3-5.5 mm the experts' brushes move handle-pull's lever.
+CONTACT_ONSET_M = 0.005
 
 
 class MetaworldPointcloudEnv(MetaworldEnv):
@@ -54,8 +57,12 @@ class MetaworldPointcloudEnv(MetaworldEnv):
     `start_yaw_noise_deg` move the hand's start position by a seeded offset, turned about the object's vertical
     (`gym_door.start_pose`; the hand's orientation cannot turn).
 
-    Contact: `info["contact_point"]` (3,), from the gripper's first touch of the object in an episode on, is where
-    it touched, carried with the object's part as it moves.
+    Contact: `info["contact_point"]` (3,) is where the gripper touches the object when the object starts to move
+    (the task's success error has shrunk by `CONTACT_ONSET_M`; the first touch after that if none was seen
+    before), carried with the object's part from then on; before that it is the gripper's latest touch (none
+    before the first). Not the first touch: MetaWorld's experts brush the object on their way (handle-pull's
+    claw grazes the grip up to 11 cm to the side of where it then lifts it, depending on the hand's start), and
+    a label there is no consistent place on the object (issue 38).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 80}
@@ -127,6 +134,9 @@ class MetaworldPointcloudEnv(MetaworldEnv):
         self._raw_obs: np.ndarray | None = None
         self._is_success = False
         self._contact: tuple[int, np.ndarray] | None = None  # (body id, point in that body's frame)
+        self._contact_fixed = False  # the object has moved: `_contact` is the touch that moved it
+        self._moved = False
+        self._initial_error = 0.0
         self._frame: np.ndarray | None = None
         self._render_frame: np.ndarray | None = None
 
@@ -188,7 +198,8 @@ class MetaworldPointcloudEnv(MetaworldEnv):
         env._prev_obs = current.copy()
         self._raw_obs = np.concatenate([current, current, raw[36:]])
         self._is_success = False
-        self._contact = None
+        self._contact, self._contact_fixed, self._moved = None, False, False
+        self._initial_error = self.success_error()
         obs, info = self._observe(mw_success=False)
         return obs, info
 
@@ -225,7 +236,7 @@ class MetaworldPointcloudEnv(MetaworldEnv):
             pose_to_metaworld_action(action, self.hand_position(), env.action_scale)
         )
         self._raw_obs = raw
-        self._record_first_contact()
+        self._record_contact()
         obs, info = self._observe(mw_success=bool(mw_info.get("success", 0.0)))
         terminated = self.terminate_on_success and self._is_success
         truncated = env.curr_path_length >= self._max_episode_steps
@@ -260,6 +271,10 @@ class MetaworldPointcloudEnv(MetaworldEnv):
 
     def joint_success(self) -> bool:
         """MetaWorld's success check made in the object's frame (`tasks.success_from_part`)."""
+        return self.success_error() <= self.spec_task.radius
+
+    def success_error(self) -> float:
+        """The distance [m] that MetaWorld's success check compares with its radius (`tasks.success_error`)."""
         data, spec = self._env.data, self.spec_task
         kind, name = spec.part
         part = (
@@ -267,7 +282,7 @@ class MetaworldPointcloudEnv(MetaworldEnv):
             if kind != "body"
             else data.body(name).xpos
         )
-        return tasks.success_from_part(
+        return tasks.success_error(
             spec, part, data.xpos[self._root], data.xmat[self._root].reshape(3, 3), self._env._target_pos
         )
 
@@ -277,30 +292,47 @@ class MetaworldPointcloudEnv(MetaworldEnv):
         return data.xpos.copy(), data.xmat.reshape(-1, 3, 3).copy()
 
     @property
-    def first_contact(self) -> tuple[int, np.ndarray] | None:
-        """(body id, point (3,) in that body's frame [m]) of the episode's first gripper-object contact."""
+    def contact(self) -> tuple[int, np.ndarray] | None:
+        """(body id, point (3,) in that body's frame [m]) of the episode's contact label: the gripper's touch
+        when the object started to move (`contact_fixed`), before that its latest touch; None before any."""
         return self._contact
 
-    def _record_first_contact(self) -> None:
-        if self._contact is not None:
+    @property
+    def contact_fixed(self) -> bool:
+        """Whether the object has moved (success error shrunk by `CONTACT_ONSET_M`): `contact` is final."""
+        return self._contact_fixed
+
+    def _record_contact(self) -> None:
+        """Keep the latest gripper-object touch until the object starts to move, then keep that one."""
+        if self._contact_fixed:
             return
+        touch = self._gripper_object_touch()
+        if touch is not None:
+            self._contact = touch
+        # Contacts are read at the end of a control step only: when the object moved without one there (the
+        # drawer's handle slips out of the fingers between the physics substeps), the next touch is the label.
+        self._moved |= self._initial_error - self.success_error() >= CONTACT_ONSET_M
+        self._contact_fixed = self._moved and self._contact is not None
+
+    def _gripper_object_touch(self) -> tuple[int, np.ndarray] | None:
+        """(body id, point in that body's frame) of the first gripper-object contact of this step, or None."""
         data = self._env.data
         pairs = data.contact.geom[: data.ncon]
         if len(pairs) == 0:
-            return
+            return None
         gripper = np.isin(pairs, self._gripper_geoms)
         obj = np.isin(pairs, self._object_geoms)
         hits = np.flatnonzero((gripper[:, 0] & obj[:, 1]) | (gripper[:, 1] & obj[:, 0]))
         if len(hits) == 0:
-            return
+            return None
         first = hits[0]
         geom = pairs[first, 1] if obj[first, 1] else pairs[first, 0]
         body = int(self._env.model.geom_bodyid[geom])
         point = data.contact.pos[first]
-        self._contact = (body, data.xmat[body].reshape(3, 3).T @ (point - data.xpos[body]))
+        return body, data.xmat[body].reshape(3, 3).T @ (point - data.xpos[body])
 
     def contact_point(self) -> np.ndarray:
-        """The first contact point carried with its body, world frame (3,); NaN before the first contact."""
+        """The contact label's point (`contact`) carried with its body, world frame (3,); NaN before any touch."""
         if self._contact is None:
             return np.full(3, np.nan)
         body, local = self._contact

@@ -77,9 +77,9 @@ def task(cfg: MetaworldPointcloudEnvConfig) -> str:
 def simulate_episode(env: gym.Env, seed: int) -> tuple[int, list[dict] | None]:
     """Run the scripted policy for one episode; return its frames, or None when it failed.
 
-    Contact labels: the cloud's points within `sensing.CONTACT_RADIUS` of where the gripper first touched the
-    object, that point carried with its body to every frame (also the frames before the touch). An episode
-    that succeeds without a touch is dropped (no contact to label).
+    Contact labels: the cloud's points within `sensing.CONTACT_RADIUS` of where the gripper touched the object
+    when it started to move (`env.contact`), that point carried with its body to every frame (also the frames
+    before the touch). An episode that succeeds without a touch is dropped (no contact to label).
     """
     env = env.unwrapped
     obs, info = env.reset(seed=seed)
@@ -94,9 +94,9 @@ def simulate_episode(env: gym.Env, seed: int) -> tuple[int, list[dict] | None]:
             success_at = t
         if truncated or (success_at is not None and t >= success_at + HOLD_STEPS):
             break
-    if success_at is None or env.first_contact is None:
+    if success_at is None or env.contact is None:
         return seed, None
-    body, local = env.first_contact
+    body, local = env.contact
     frames = []
     for obs_t, (positions, rotations), action, joint in steps:
         point = positions[body] + rotations[body] @ local

@@ -170,10 +170,18 @@ def success_from_part(
         root_pos, root_mat: (3,), (3, 3) position and rotation of `TaskSpec.root_body`.
         target: (3,) MetaWorld's `_target_pos` of this episode [m].
     """
+    return success_error(spec, part_world, root_pos, root_mat, target) <= spec.radius
+
+
+def success_error(
+    spec: TaskSpec, part_world: np.ndarray, root_pos: np.ndarray, root_mat: np.ndarray, target: np.ndarray
+) -> float:
+    """The distance [m] that `success_from_part` compares with `spec.radius`: |x| or |z| of the part's offset
+    from the target (rules "x", "z") or its norm, in the unturned object's frame (arguments as there)."""
     local = root_pos + root_mat.T @ (np.asarray(part_world) - root_pos) + np.asarray(spec.part_offset)
     error = local - np.asarray(target)
     if spec.rule == "x":
-        return bool(abs(error[0]) <= spec.radius)
+        return float(abs(error[0]))
     if spec.rule == "z":
-        return bool(abs(error[2]) <= spec.radius)
-    return bool(np.linalg.norm(error) <= spec.radius)
+        return float(abs(error[2]))
+    return float(np.linalg.norm(error))

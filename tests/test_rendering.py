@@ -37,6 +37,33 @@ def test_geom_ids_stay_right_across_passes_and_states():
         env.close()
 
 
+def test_depth_and_drawn_is_the_pass_with_the_floor_bit_for_bit():
+    """The crop's pass (floor from a cached floor-only pass) gives `depth_and_geoms`'s depth and drawn pixels, also
+    after the camera moves (the cache is made again) and at a second image size."""
+    env = DoorEnv(obs_type="clouds", variation=2)
+    obs, _ = env.reset(seed=0)
+    renderer = CameraRenderer(env.model, c.CAMERA, 128, 128)
+    try:
+        for step in range(4):
+            if step == 2:  # a new camera pose: the cached floor would be wrong
+                env.model.cam_pos[env._camera_id] += [0.05, -0.05, 0.05]
+                env.set_door_angle(0.4)
+            for size, floor in (((128, 128), True), ((64, 96), True), ((128, 128), False)):
+                depth, drawn, floor_seen = renderer.depth_and_drawn(env.data, *size, floor=floor)
+                expected, ids = renderer.depth_and_geoms(env.data, *size, floor=floor)
+                np.testing.assert_array_equal(depth, expected, err_msg=f"step {step}, {size}, floor={floor}")
+                np.testing.assert_array_equal(drawn, ids >= 0)
+                is_floor = np.isin(ids, np.flatnonzero(env.model.geom_group == c.FLOOR_GEOM_GROUP))
+                np.testing.assert_array_equal(floor_seen, is_floor)
+                assert floor_seen.any() == floor
+            action = obs["agent_pos"].copy()
+            action[2] += 0.05
+            obs, *_ = env.step(action)
+    finally:
+        renderer.close()
+        env.close()
+
+
 _RENDER = textwrap.dedent(
     """
     import os, sys

@@ -397,8 +397,15 @@ class DoorEnv(gym.Env):
         """Render depth + segmentation; return the depth [m] and the door and scene clouds (float32)."""
         # The exact clouds of the mask crop the floor away: only the full observation's depth image shows it.
         floor = self.obs_type == "full" or (self._floor_in_clouds and not self._floor_left_out())
-        depth, geom_ids = self._get_renderer().depth_and_geoms(self.data, *self.cloud_size, floor=floor)
-        drawn = geom_ids >= 0
+        if self.self_filter is not None:  # the crop needs no geom ids: a cheaper pass, the same depth
+            depth, drawn, floor_seen = self._get_renderer().depth_and_drawn(
+                self.data, *self.cloud_size, floor
+            )
+            if self._floor_below_boxes():
+                drawn &= ~floor_seen  # points that neither cloud keeps: not deprojected
+        else:
+            depth, geom_ids = self._get_renderer().depth_and_geoms(self.data, *self.cloud_size, floor=floor)
+            drawn = geom_ids >= 0
         if self.depth_noise is not None:
             depth = self.depth_noise.apply(depth, self._intrinsics(), self.np_random)
             drawn &= depth > 0  # the camera's holes
@@ -427,10 +434,15 @@ class DoorEnv(gym.Env):
         return depth, cloud, scene_cloud
 
     def _floor_left_out(self) -> bool:
-        """Whether the clouds' render may leave out the floor that the camera sees: with exact depth and no depth
-        image in the observations, the floor's points (z = 0, within a few um) lie below the crop box and the
-        scene box (both above `FLOOR_CLEARANCE`), so the clouds are the same without it, and cheaper."""
-        return self.depth_noise is None and not self.obs_depth and self.crop_box_low[2] > FLOOR_CLEARANCE
+        """Whether the clouds' render may leave out the floor that the camera sees: with no depth image in the
+        observations and the floor below both clouds' boxes (`_floor_below_boxes`), the clouds are the same
+        without it, and cheaper."""
+        return not self.obs_depth and self._floor_below_boxes()
+
+    def _floor_below_boxes(self) -> bool:
+        """Whether no floor point can be in either cloud: with exact depth, the floor's points (z = 0, within a
+        few um) lie below the crop box and the scene box (both above `FLOOR_CLEARANCE`)."""
+        return self.depth_noise is None and self.crop_box_low[2] > FLOOR_CLEARANCE
 
     def _intrinsics(self) -> sensing.Intrinsics:
         return sensing.mujoco_intrinsics(self.model.cam_fovy[self._camera_id], *self.cloud_size)

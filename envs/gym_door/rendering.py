@@ -6,7 +6,9 @@ clouds on a CPU (llvmpipe). The sensing pass draws only the collision geoms (gro
 decimated stand-ins for its dense meshes, see `mesh_lod`; group 0 for the door and frame, group 1 for the
 floor). The floor costs 0.2-1 ms of that pass's 2-3 ms here, and only the depth image shows it: every
 camera is above it (`variations.CAMERA_XYZ_RANGE`) and the clouds crop it away (`sensing.SCENE_BOX_LOW`),
-so a pass made only for the clouds leaves it out and gives the same clouds.
+so a pass made only for the clouds leaves it out and gives the same clouds. The clouds made from the depth
+alone (`depth_and_drawn`) get the floor's depth, the same in every frame of a fixed camera, from a floor-only
+pass made once per camera pose.
 """
 
 import atexit
@@ -21,6 +23,7 @@ from gym_door import constants as c
 RGB_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.FLOOR_GEOM_GROUP, c.VISUAL_GEOM_GROUP)
 SENSING_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.FLOOR_GEOM_GROUP, c.SENSING_GEOM_GROUP)
 CLOUD_GEOM_GROUPS = (c.SCENE_GEOM_GROUP, c.SENSING_GEOM_GROUP)
+FLOOR_GEOM_GROUPS = (c.FLOOR_GEOM_GROUP,)
 
 # llvmpipe's rasteriser threads (one per core by default) cost more in hand-offs than they save on these
 # small images: rendering in the calling thread makes the sensing pass ~1.5x and a 128 px colour image
@@ -66,6 +69,9 @@ class CameraRenderer:
         self._rgb_option = _option(RGB_GEOM_GROUPS)
         self._sensing_option = _option(SENSING_GEOM_GROUPS)
         self._cloud_option = _option(CLOUD_GEOM_GROUPS)
+        self._floor_option = _option(FLOOR_GEOM_GROUPS)
+        self._floor_geoms = np.flatnonzero(model.geom_group == c.FLOOR_GEOM_GROUP)
+        self._floor_zbuffers: dict[tuple[int, int], tuple[bytes, np.ndarray]] = {}  # by (height, width)
         self._segid_lookups: dict[bool, np.ndarray] = {}  # by `floor` of `depth_and_geoms`
         # Free the context before MuJoCo's own exit hook terminates the EGL display (registered when the
         # first context was made, so this later hook runs first); otherwise garbage collection at exit
@@ -109,6 +115,29 @@ class CameraRenderer:
             self._geom_ids(colour, self._segid_lookup(floor))
         )
 
+    def depth_and_drawn(
+        self, data: mujoco.MjData, height: int, width: int, floor: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`depth_and_geoms`'s depth, bit for bit, for the clouds made from the depth alone (no geom ids).
+
+        The floor is not drawn in this pass: the floor-only pass's depth (`_floor_zbuffer`) is merged in, each
+        pixel keeping the nearer value as the depth test does, which is the pass with the floor (~1 ms less on
+        llvmpipe at 128 px: the floor is half the image, and no colour read or id lookup).
+
+        Returns:
+            depth: float32 (height, width) [m] (the far plane where nothing is drawn).
+            drawn: bool (height, width), the pixels where a geom is drawn (geom id >= 0).
+            floor_seen: bool (height, width), the drawn pixels that show the floor (no other geom nearer).
+        """
+        zbuffer = self._zbuffer(data, height, width, self._cloud_option)
+        if floor:
+            floor_z = self._floor_zbuffer(data, height, width)
+            floor_seen = floor_z > zbuffer  # reversed Z (mjDEPTH_ZEROFAR): nearer is larger, nothing is 0
+            zbuffer = np.maximum(zbuffer, floor_z)
+        else:
+            floor_seen = np.zeros(zbuffer.shape, dtype=bool)
+        return np.flipud(self._linear_depth(zbuffer)), np.flipud(zbuffer != 0), np.flipud(floor_seen)
+
     def close(self) -> None:
         """Free the GL resources (safe to call twice)."""
         if self._context is not None:
@@ -123,6 +152,38 @@ class CameraRenderer:
         mujoco.mjv_updateScene(
             self._model, data, option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
         )
+
+    def _zbuffer(self, data: mujoco.MjData, height: int, width: int, option: mujoco.MjvOption) -> np.ndarray:
+        """The segmentation pass's depth buffer (height, width), row 0 at the bottom; the colour is not read."""
+        self._update(data, option)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
+        rect = mujoco.MjrRect(0, 0, width, height)
+        mujoco.mjr_render(rect, self._scene, self._context)
+        zbuffer = np.empty((height, width), dtype=np.float32)
+        mujoco.mjr_readPixels(None, zbuffer, rect, self._context)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = False
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = False
+        return zbuffer
+
+    def _floor_zbuffer(self, data: mujoco.MjData, height: int, width: int) -> np.ndarray:
+        """Depth buffer of the floor alone, rendered again only when the camera or the floor has moved."""
+        camera = self._camera.fixedcamid
+        pose = b"".join(
+            array.tobytes()
+            for array in (
+                data.cam_xpos[camera],
+                data.cam_xmat[camera],
+                data.geom_xpos[self._floor_geoms],
+                data.geom_xmat[self._floor_geoms],
+            )
+        )
+        cached = self._floor_zbuffers.get((height, width))
+        if cached is None or cached[0] != pose:
+            cached = (pose, self._zbuffer(data, height, width, self._floor_option))
+            cached[1].flags.writeable = False
+            self._floor_zbuffers[(height, width)] = cached
+        return cached[1]
 
     def _linear_depth(self, zbuffer: np.ndarray) -> np.ndarray:
         # Undo MuJoCo's reversed-Z OpenGL projection, as `mujoco.Renderer` does.

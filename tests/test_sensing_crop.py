@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 
 import lerobot_objectcentric  # noqa: F401  (registers the step)
 from gym_door import constants as c
-from gym_door import scene, sensing
+from gym_door import panel_face, scene, sensing
 from gym_door import variations as v
 from gym_door.env import DoorEnv
 from gym_door.expert import DoorExpert
@@ -342,6 +342,23 @@ def test_behind_face_cut_keeps_the_door_and_drops_the_frame_behind_it(seed, angl
     assert not frame_cut[depth_behind < sensing.BEHIND_FACE_DEPTH - 0.01].any()
     behind = points_behind_face(door, door.mean(axis=0) - 1.5 * normal, sensing.BEHIND_FACE_DEPTH)
     assert behind[-120:].all() and not behind[:-120].any()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**16), size=st.integers(1, 800), grid=st.sampled_from([None, 0.01, 0.005, 0.0025])
+)
+def test_face_search_counts_only_rows_that_can_win_and_picks_the_same_row(seed, size, grid):
+    """`_densest_row` (the pruned search of `face_normal`) is `np.argmax` of every row's densest-window count,
+    ties included: values on a grid of the slab width (or half, a quarter of it) tie windows at their ends."""
+    rng = np.random.default_rng(seed)
+    values = rng.uniform(-1.0, 1.0, (panel_face.FACE_DIRECTIONS, size)) * rng.uniform(0.01, 1.0, (36, 1))
+    values[: rng.integers(0, 36)] += rng.normal(0.0, 0.003, (1, size))  # a few dense rows
+    if grid is not None:
+        values = np.round(values / grid) * grid + 2.0
+    ordered = np.sort(values, axis=1)
+    expected = int(np.argmax([panel_face._window_counts(row).max() for row in ordered]))
+    assert panel_face._densest_row(ordered) == expected
 
 
 @pytest.mark.parametrize("angle_deg", [0.0, 20.0, 45.0])

@@ -18,6 +18,12 @@ MIN_HANDLE_TAIL = 0.05
 # The search for the largest face (`face_normal`): directions 5 deg apart, on a quarter of the points.
 FACE_DIRECTIONS = 36
 FACE_SEARCH_STRIDE = 4
+_SEARCH_ANGLES = np.linspace(0.0, np.pi, FACE_DIRECTIONS, endpoint=False)
+_SEARCH_DIRECTIONS = np.column_stack([np.cos(_SEARCH_ANGLES), np.sin(_SEARCH_ANGLES)])
+_SEARCH_NORMALS = [np.array([-d[1], d[0]]) for d in _SEARCH_DIRECTIONS]  # across each direction
+# [m per m of the values' magnitude] slack on a run's span for the rounding of `value + FACE_SLAB_WIDTH`
+# (<= 2.2e-16 relative; `_densest_row`)
+_SPAN_ROUNDING = 1e-12
 
 
 def towards_handle(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -53,6 +59,29 @@ def _densest_start(ordered: np.ndarray) -> int:
     """Index of the first value of the densest window in the sorted values (N,): the first of its equal
     values, as the window from an equal value later on holds fewer."""
     return int(np.argmax(_window_counts(ordered)))
+
+
+def _densest_row(ordered: np.ndarray) -> int:
+    """Index of the first row of sorted values (R, N) whose densest window `FACE_SLAB_WIDTH` wide holds the most
+    values: `np.argmax` of the rows' `_window_counts` maxima, counted only on the rows that can reach the count
+    of a likely row (the one with the tightest run of an eighth of its values). A row none of whose runs of c
+    values spans the width (with slack for rounding) holds fewer than c in every window, so it cannot win."""
+    rows, size = ordered.shape
+    run = size // 8
+    if run < 1:
+        return int(np.argmax([_window_counts(row).max() for row in ordered]))
+    guess = int(np.argmin((ordered[:, run:] - ordered[:, :-run]).min(axis=1)))
+    best = int(_window_counts(ordered[guess]).max())
+    reach = np.ones(rows, dtype=bool)
+    if best > 1:
+        slack = _SPAN_ROUNDING * (1.0 + np.abs(ordered[:, [0, -1]]).max())
+        # The narrowest span of `best` consecutive values of each row.
+        spans = (ordered[:, best - 1 :] - ordered[:, : size - best + 1]).min(axis=1)
+        reach = spans <= FACE_SLAB_WIDTH + slack
+    reach[guess] = True
+    counts = np.full(rows, -1)
+    counts[reach] = [_window_counts(row).max() for row in ordered[reach]]
+    return int(np.argmax(counts))
 
 
 def _unsigned(_points: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -98,12 +127,9 @@ def face_normal(footprint: np.ndarray) -> np.ndarray:
     of the footprint's lines, on every `FACE_SEARCH_STRIDE`-th point), then refined as `panel_normal` does.
     """
     sample = footprint[::FACE_SEARCH_STRIDE]
-    angles = np.linspace(0.0, np.pi, FACE_DIRECTIONS, endpoint=False)
-    directions = np.column_stack([np.cos(angles), np.sin(angles)])
     # One sort for all directions (the slabs' sizes need the sorted values only, not their order).
-    ordered = np.sort(np.stack([sample @ np.array([-d[1], d[0]]) for d in directions]), axis=1)
-    counts = [int(_window_counts(row).max()) for row in ordered]
-    direction = refine_face(footprint, directions[int(np.argmax(counts))], sign=_unsigned)
+    ordered = np.sort(np.stack([sample @ normal for normal in _SEARCH_NORMALS]), axis=1)
+    direction = refine_face(footprint, _SEARCH_DIRECTIONS[_densest_row(ordered)], sign=_unsigned)
     return np.array([-direction[1], direction[0]])
 
 

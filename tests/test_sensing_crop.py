@@ -350,7 +350,7 @@ def test_behind_face_cut_keeps_the_door_and_drops_the_frame_behind_it(seed, angl
 )
 def test_face_search_counts_only_rows_that_can_win_and_picks_the_same_row(seed, size, grid):
     """`_densest_row` (the pruned search of `face_normal`) is `np.argmax` of every row's densest-window count,
-    ties included: values on a grid of the slab width (or half, a quarter of it) tie windows at their ends."""
+    and `_densest_start` that of one row's window counts, ties included: values on a grid of the slab width (or half, a quarter of it) tie windows at their ends."""
     rng = np.random.default_rng(seed)
     values = rng.uniform(-1.0, 1.0, (panel_face.FACE_DIRECTIONS, size)) * rng.uniform(0.01, 1.0, (36, 1))
     values[: rng.integers(0, 36)] += rng.normal(0.0, 0.003, (1, size))  # a few dense rows
@@ -359,6 +359,8 @@ def test_face_search_counts_only_rows_that_can_win_and_picks_the_same_row(seed, 
     ordered = np.sort(values, axis=1)
     expected = int(np.argmax([panel_face._window_counts(row).max() for row in ordered]))
     assert panel_face._densest_row(ordered) == expected
+    for row in ordered[:4]:  # and the slab's start in one row (`densest_slab`)
+        assert panel_face._densest_start(row) == int(np.argmax(panel_face._window_counts(row)))
 
 
 @pytest.mark.parametrize("angle_deg", [0.0, 20.0, 45.0])

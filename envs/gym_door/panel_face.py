@@ -57,8 +57,23 @@ def _window_counts(ordered: np.ndarray) -> np.ndarray:
 
 def _densest_start(ordered: np.ndarray) -> int:
     """Index of the first value of the densest window in the sorted values (N,): the first of its equal
-    values, as the window from an equal value later on holds fewer."""
-    return int(np.argmax(_window_counts(ordered)))
+    values, as the window from an equal value later on holds fewer.
+
+    `np.argmax(_window_counts(ordered))`, counted only from the values that can start a window as full as a
+    likely one (from the tightest run of an eighth of the values): a window from any other value holds fewer
+    (`_densest_row`)."""
+    size = len(ordered)
+    run = size // 8
+    if run < 1:
+        return int(np.argmax(_window_counts(ordered)))
+    guess = int(np.argmin(ordered[run:] - ordered[:-run]))
+    best = int(np.searchsorted(ordered, ordered[guess] + FACE_SLAB_WIDTH, side="right")) - guess
+    if best < 2:
+        return int(np.argmax(_window_counts(ordered)))
+    slack = _SPAN_ROUNDING * (1.0 + max(abs(ordered[0]), abs(ordered[-1])))
+    starts = np.flatnonzero(ordered[best - 1 :] - ordered[: size - best + 1] <= FACE_SLAB_WIDTH + slack)
+    counts = np.searchsorted(ordered, ordered[starts] + FACE_SLAB_WIDTH, side="right") - starts
+    return int(starts[np.argmax(counts)])
 
 
 def _densest_row(ordered: np.ndarray) -> int:

@@ -180,7 +180,11 @@ class SelfFilter:
         candidates = np.flatnonzero(in_box(points, low, high))
         near = points[candidates]
         squared = _norm2(near)[:, None] - 2.0 * near @ self._pos.T + _norm2(self._pos)[None]
-        geom, point = np.nonzero((squared <= np.square(self._radius)[None]).T)  # sorted by geom
+        # The pairs sorted by geom: the nonzero entries of the transposed test, made contiguous first (half the
+        # cost of `np.nonzero` on the transposed view).
+        geom, point = np.divmod(
+            np.flatnonzero(np.ascontiguousarray((squared <= np.square(self._radius)[None]).T)), len(near)
+        )
         # Every pair's point in its geom's frame at once (R^T (p - c), written out: einsum is slower here),
         # then the geom's inflated bounding box in its frame: a tighter cut than the sphere, before the planes.
         offset, rot = near[point], self._rot.reshape(-1, 9)[geom]  # rot: each pair's R row by row
@@ -192,13 +196,14 @@ class SelfFilter:
         keep = within[:, 0] & within[:, 1] & within[:, 2]
         geom, point, local = geom[keep], point[keep], local[keep]
         outside = np.empty(len(geom))
-        bounds = np.searchsorted(geom, np.arange(len(self.geoms) + 1))
+        bounds = np.searchsorted(geom, np.arange(len(self.geoms) + 1)).tolist()
         # Meshes: the largest plane violation (at most the distance); each geom's pairs are one run of the pairs.
+        # The maximum over the planes as rows (a contiguous (F, n) copy): faster than along the last axis.
         for g in self._meshes:
             if bounds[g] < bounds[g + 1]:
                 run = slice(bounds[g], bounds[g + 1])
                 normals, offsets = self._planes[g]  # (3, F) and (F,)
-                outside[run] = (local[run] @ normals + offsets).max(axis=1)
+                outside[run] = np.ascontiguousarray((local[run] @ normals + offsets).T).max(axis=0)
         kinds = self._types[geom]
         for kind in self._primitive_kinds:
             pairs = np.flatnonzero(kinds == kind)

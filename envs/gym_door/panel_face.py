@@ -18,9 +18,6 @@ MIN_HANDLE_TAIL = 0.05
 # The search for the largest face (`face_normal`): directions 5 deg apart, on a quarter of the points.
 FACE_DIRECTIONS = 36
 FACE_SEARCH_STRIDE = 4
-# `points_behind_face` fits the face on every this-th point (the cut then applies to all of them): 0.5 ms less
-# on a 2,600-point crop cloud; against a fit on all, 1-4% of frames change, by at most 0.2% of their points.
-FACE_FIT_STRIDE = 2
 _SEARCH_ANGLES = np.linspace(0.0, np.pi, FACE_DIRECTIONS, endpoint=False)
 _SEARCH_DIRECTIONS = np.column_stack([np.cos(_SEARCH_ANGLES), np.sin(_SEARCH_ANGLES)])
 _SEARCH_NORMALS = [np.array([-d[1], d[0]]) for d in _SEARCH_DIRECTIONS]  # across each direction
@@ -160,14 +157,12 @@ def points_behind_face(points: np.ndarray, camera_position: np.ndarray, depth: f
     it moves the cloud's box by up to half the panel's width and outreaches the handle in front, so that the
     policy's door frame (`towards_handle`) flips. A panel is at most 2.4 cm thick in the door world's range and
     a handle stands in front of it, so neither is cut at the default depth (`sensing.BEHIND_FACE_DEPTH`).
-    Fewer than 3 points (no face to fit): none. The face's normal is fitted on every `FACE_FIT_STRIDE`-th
-    point (on all of them below 3 such points).
+    Fewer than 3 points (no face to fit): none.
     """
     points = np.asarray(points, dtype=np.float64)
     if len(points) < 3:
         return np.zeros(len(points), dtype=bool)
-    fit = points[::FACE_FIT_STRIDE] if len(points) >= 3 * FACE_FIT_STRIDE else points
-    normal = face_normal(fit[:, :2])
+    normal = face_normal(points[:, :2])
     across = points[:, :2] @ normal
     face = np.median(across)
     if np.asarray(camera_position, dtype=np.float64)[:2] @ normal < face:

@@ -223,7 +223,7 @@ def test_contact_label_is_fixed_when_the_object_starts_to_move():
             assert error0 - env.success_error() >= CONTACT_ONSET_M
         if terminated:
             break
-    assert fixed_at is not None and env.contact == label  # not replaced by later touches
+    assert fixed_at is not None and env.contact is label  # not replaced by later touches
     env.close()
 
 

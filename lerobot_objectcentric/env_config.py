@@ -42,7 +42,8 @@ class DoorSceneConfig:
     Door cloud: `cloud_source` "mask" (the renderer's segmentation, the default) or "crop" (as a real robot: the
     depth inside the crop box `crop_box_low` / `crop_box_high` [m, base frame; unset: the default that holds the
     door of every knob setting], the arm removed by its self-filter with `self_filter_margin` [m], and what lies
-    more than `crop_behind_face` [m] behind the door's face as the camera sees it, null: nothing);
+    more than `crop_behind_face` [m] behind the door's face as the camera sees it, null: nothing, and the points
+    with no other within `crop_isolated_radius` [m], null: none);
     `depth_noise` "none" or "realsense_d435" (a stereo RGB-D camera's errors and holes on the depth of both
     clouds and the depth image; `gym_door.depth_noise`). `obs_joint_positions` adds the arm's joints and pad
     distance, `obs_depth` the metric depth image the clouds come from (the `objectcentric_depth_to_cloud`
@@ -80,6 +81,7 @@ class DoorSceneConfig:
     crop_box_high: list[float] | None = None
     self_filter_margin: float = 0.02
     crop_behind_face: float | None = 0.04
+    crop_isolated_radius: float | None = 0.10
     obs_joint_positions: bool = False
     obs_depth: bool = False
     # Rendering (videos)
@@ -98,6 +100,7 @@ class DoorSceneConfig:
         )
         self_filter.validate_margin(self.self_filter_margin)
         sensing.validate_behind_face(self.crop_behind_face)
+        sensing.validate_isolated_radius(self.crop_isolated_radius)
         variations.validate_fps(self.fps)
         variations.resolve_placement(self.variation, self.door_xy, self.door_yaw_deg)
         variations.validate_door_scale(self.door_scale)
@@ -140,6 +143,7 @@ class DoorSceneConfig:
             "depth_noise": self.depth_noise,
             "self_filter_margin": self.self_filter_margin,
             "crop_behind_face": self.crop_behind_face,
+            "crop_isolated_radius": self.crop_isolated_radius,
             "obs_joint_positions": self.obs_joint_positions,
             "obs_depth": self.obs_depth,
         }

@@ -3,7 +3,7 @@
 What `cloud_source="crop"` does inside the door env, for frames that come from elsewhere (a real RealSense
 camera, a recorded dataset): deproject the depth with the camera's calibration, keep the points in the crop
 box above the floor, remove the robot's own points with the self-filter of its description placed at its
-joint positions and what lies behind the door's face, and farthest-point sample the rest. It calls the env's own functions
+joint positions, what lies behind the door's face and isolated points, and farthest-point sample the rest. It calls the env's own functions
 (`gym_door.sensing.door_points_from_depth`, `gym_door.self_filter.SelfFilter`,
 `gym_door.sensing.farthest_point_sample`): one implementation for both. Saved with the checkpoint's
 processors, so a policy carries its sensing with it.
@@ -41,6 +41,8 @@ class DepthToCloudProcessorStep(ObservationProcessorStep):
         self_filter_margin: inflation of the arm's collision geoms [m].
         crop_behind_face: points more than this [m] behind the door's face, as the camera sees it, are cut
             (`gym_door.panel_face`); None keeps them. Default the door env's.
+        crop_isolated_radius: points with no other point within this [m] are dropped (stray depth samples,
+            `gym_door.sensing.isolated_points`); None keeps them. Default the door env's.
         num_points: points of the output cloud (fewer found are padded by repeats drawn from `seed`).
         depth_key: observation key of the depth image, (H, W), (B, H, W), (B, 1, H, W) or (B, H, W, 1).
         depth_unit: "m" or "mm" (LeRobot's RealSense camera gives uint16 millimetres; datasets give the
@@ -58,6 +60,7 @@ class DepthToCloudProcessorStep(ObservationProcessorStep):
     crop_box_high: list[float] = field(default_factory=lambda: sensing.CROP_BOX_HIGH.tolist())
     self_filter_margin: float = DEFAULT_MARGIN
     crop_behind_face: float | None = sensing.BEHIND_FACE_DEPTH
+    crop_isolated_radius: float | None = sensing.ISOLATED_RADIUS
     num_points: int = 1024
     depth_key: str = OBS_DEPTH
     depth_unit: str = "m"
@@ -86,6 +89,7 @@ class DepthToCloudProcessorStep(ObservationProcessorStep):
         self._position, self._rotation = pose[:3, 3], pose[:3, :3]
         self._low, self._high = sensing.validate_box(self.crop_box_low, self.crop_box_high)
         sensing.validate_behind_face(self.crop_behind_face)
+        sensing.validate_isolated_radius(self.crop_isolated_radius)
         self._self_filter = SelfFilter(self.robot, self.self_filter_margin)
         self._rng = np.random.default_rng(self.seed)
 
@@ -101,6 +105,7 @@ class DepthToCloudProcessorStep(ObservationProcessorStep):
             "crop_box_low": env.crop_box_low.tolist(),
             "crop_box_high": env.crop_box_high.tolist(),
             "crop_behind_face": env.crop_behind_face,
+            "crop_isolated_radius": env.crop_isolated_radius,
             "num_points": env.num_points,
         }
         if env.self_filter is not None:
@@ -133,6 +138,7 @@ class DepthToCloudProcessorStep(ObservationProcessorStep):
                 self._high,
                 self._self_filter.contains,
                 self.crop_behind_face,
+                self.crop_isolated_radius,
             )
             clouds.append(sensing.farthest_point_sample(points, self.num_points, self._rng))
         device = torch.as_tensor(observation[self.depth_key]).device
@@ -159,7 +165,8 @@ class DepthToCloudProcessorStep(ObservationProcessorStep):
             "crop_box_low": [float(v) for v in self.crop_box_low],
             "crop_box_high": [float(v) for v in self.crop_box_high],
             "self_filter_margin": float(self.self_filter_margin),
-            "crop_behind_face": None if self.crop_behind_face is None else float(self.crop_behind_face),
+            "crop_behind_face": _optional_float(self.crop_behind_face),
+            "crop_isolated_radius": _optional_float(self.crop_isolated_radius),
             "num_points": self.num_points,
             "depth_key": self.depth_key,
             "depth_unit": self.depth_unit,
@@ -193,3 +200,7 @@ def _is_rigid(pose: np.ndarray) -> bool:
         and np.linalg.det(rotation) > 0
         and np.allclose(pose[3], [0.0, 0.0, 0.0, 1.0])
     )
+
+
+def _optional_float(value: float | None) -> float | None:
+    return None if value is None else float(value)

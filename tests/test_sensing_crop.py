@@ -177,6 +177,63 @@ def test_crop_cloud_has_no_arm_pixel_and_keeps_the_door(robot):
     env.close()
 
 
+def test_isolated_points_are_the_points_alone_in_their_radius():
+    grid = np.stack(np.meshgrid(np.arange(0.0, 0.3, 0.01), np.arange(0.0, 0.3, 0.01), [0.0]), -1).reshape(
+        -1, 3
+    )
+    stray = np.array([[0.0, 0.0, 0.5], [0.15, 0.15, 0.099], [0.5, 0.5, 0.5], [0.5, 0.5, 0.59]])
+    alone = sensing.isolated_points(np.concatenate([grid, stray]), 0.1)
+    # The grid's points and the point 9.9 cm off it stay, as does a pair of points 9 cm apart; one alone goes.
+    assert np.flatnonzero(alone).tolist() == [len(grid)]
+    assert not sensing.isolated_points(stray[:1], 0.1).any()  # fewer than 2 points: nothing to judge by
+    assert sensing.isolated_points(stray[2:], 0.05).all()
+
+
+@pytest.mark.parametrize(("seed", "steps"), [(1, 0), (4, 4)])
+def test_crop_cloud_drops_the_noise_strays_and_keeps_the_door(seed, steps):
+    """Camera turned 30 deg on the default arc, D435 noise: a floor point above the floor cut (seed 1, first
+    frame) and a point off the arm's base past the self-filter (seed 4, expert step 4) lie 40-70 cm from the
+    door in the crop cloud without `crop_isolated_radius`; with it neither stays and the door and its frame
+    (judged by the renderer's segmentation) lose at most a point."""
+    env = _crop_env(depth_noise="realsense_d435", camera_xyz=(0.0206, -0.983, 1.2))
+    obs, _ = env.reset(seed=seed)
+    expert = DoorExpert(env.fps)
+    expert.reset(env.privileged_state())
+    for _ in range(steps):
+        obs, *_ = env.step(expert.act(env.privileged_state()))
+    _, ids = env._get_renderer().depth_and_geoms(env.data, *env.cloud_size, floor=True)
+    intrinsics, pose = env.camera_calibration()
+    valid = obs["depth"] > 0
+    points = sensing.deproject(obs["depth"], intrinsics, pose[:3, 3], pose[:3, :3], mask=valid)
+    door_ids = [*env._door_geoms, *(env.model.geom(n).id for n in ("jamb_hinge", "jamb_latch", "header"))]
+    on_door = np.isin(ids[valid], door_ids)
+    env.self_filter.place(obs["joint_positions"])
+
+    def crop(radius):
+        kept = sensing.crop_door_points(
+            points,
+            env.crop_box_low,
+            env.crop_box_high,
+            env.self_filter.contains,
+            pose[:3, 3],
+            isolated_radius=radius,
+        )
+        rows = {p.tobytes(): i for i, p in enumerate(points)}
+        door = on_door[[rows[p.tobytes()] for p in kept]]
+        distance, _ = cKDTree(kept[door]).query(kept[~door])
+        return door.sum(), distance
+
+    door_before, stray_before = crop(None)
+    door_after, stray_after = crop(sensing.ISOLATED_RADIUS)
+    assert stray_before.max() > 0.4
+    assert len(stray_after) == 0 or stray_after.max() < sensing.ISOLATED_RADIUS
+    assert door_before - door_after <= 1
+    # The env's own cloud went through the same rule: none of its points lies that far from the door.
+    distance, _ = cKDTree(points[on_door]).query(obs["point_cloud"])
+    assert distance.max() < sensing.ISOLATED_RADIUS
+    env.close()
+
+
 def test_crop_cloud_is_deterministic_with_noise_under_a_seed():
     clouds = []
     for seed in (4, 4, 5):
@@ -255,6 +312,8 @@ def test_processor_step_config_round_trips_and_rejects_bad_calibration():
         ("self_filter_margin", -0.01, "self_filter_margin"),
         ("crop_behind_face", 0.0, "crop_behind_face"),
         ("crop_behind_face", float("nan"), "crop_behind_face"),
+        ("crop_isolated_radius", 0.0, "crop_isolated_radius"),
+        ("crop_isolated_radius", float("inf"), "crop_isolated_radius"),
     ],
 )
 def test_sensing_knob_errors_name_the_knob(knob, value, match):
@@ -279,6 +338,8 @@ def test_env_config_passes_the_sensing_knobs():
     assert kwargs["self_filter_margin"] == DEFAULT_MARGIN
     assert kwargs["crop_behind_face"] == sensing.BEHIND_FACE_DEPTH
     assert DoorEnvConfig(crop_behind_face=None).gym_kwargs["crop_behind_face"] is None
+    assert kwargs["crop_isolated_radius"] == sensing.ISOLATED_RADIUS
+    assert DoorEnvConfig(crop_isolated_radius=None).gym_kwargs["crop_isolated_radius"] is None
     assert config.features["joint_positions"].shape == (8,)
     assert config.features["depth"].shape == (128, 128)
     assert config.features_map["depth"] == "observation.depth"

@@ -49,7 +49,8 @@ class DoorEnv(gym.Env):
     panel and handle. "crop" senses as a real robot does, from the depth alone: the points inside the crop box
     (`crop_box_low`, `crop_box_high`; its low z cuts the floor), less the robot's own points, which a
     self-filter finds from the arm's collision geometry placed by forward kinematics at the current joint
-    positions (`gym_door.self_filter`), less what lies behind the door's face (`crop_behind_face`); whatever
+    positions (`gym_door.self_filter`), less what lies behind the door's face (`crop_behind_face`) and the points
+    with no other near them (`crop_isolated_radius`: depth noise's strays off the arm and the floor); whatever
     else is in the box (the door frame in the panel's plane) stays. `depth_noise`
     "realsense_d435" gives the rendered depth a stereo camera's errors and holes before anything is made
     from it (both clouds and the depth image; `gym_door.depth_noise`). With either, the sensing render draws
@@ -78,6 +79,8 @@ class DoorEnv(gym.Env):
         self_filter_margin: how far around the arm's geoms points count as the robot's [m].
         crop_behind_face: points more than this [m] behind the door's face, as the camera sees it, leave the
             crop cloud (the door frame behind an opened panel, `gym_door.panel_face`); None keeps them.
+        crop_isolated_radius: crop points with no other point within this [m] leave the crop cloud (stray depth
+            samples, `sensing.isolated_points`); None keeps them.
         obs_joint_positions: also put `joint_positions` (n_joints + 1,) float32 into observations: the arm's
             joints [rad] and the pad distance [m], what the self-filter is placed with (and what a real robot
             gives the `objectcentric_depth_to_cloud` processor step).
@@ -122,6 +125,7 @@ class DoorEnv(gym.Env):
         crop_box_high: tuple[float, float, float] = tuple(sensing.CROP_BOX_HIGH),
         self_filter_margin: float = DEFAULT_MARGIN,
         crop_behind_face: float | None = sensing.BEHIND_FACE_DEPTH,
+        crop_isolated_radius: float | None = sensing.ISOLATED_RADIUS,
         obs_joint_positions: bool = False,
         obs_depth: bool = False,
         door_xy: tuple[float, float] | None = None,
@@ -163,6 +167,7 @@ class DoorEnv(gym.Env):
         self.crop_box_low, self.crop_box_high = sensing.validate_box(crop_box_low, crop_box_high)
         validate_margin(self_filter_margin)
         self.crop_behind_face = sensing.validate_behind_face(crop_behind_face)
+        self.crop_isolated_radius = sensing.validate_isolated_radius(crop_isolated_radius)
         self.self_filter = SelfFilter(robot, self_filter_margin) if cloud_source == "crop" else None
         self.obs_joint_positions, self.obs_depth = obs_joint_positions, obs_depth
         # A camera sees the floor: drawn in the clouds' render unless the depth is exact and the floor can change
@@ -418,6 +423,7 @@ class DoorEnv(gym.Env):
                 self.self_filter.contains,
                 self.data.cam_xpos[self._camera_id],
                 self.crop_behind_face,
+                self.crop_isolated_radius,
             )
         else:
             door_points = points[np.isin(geom_ids[drawn], self._door_geoms)]

@@ -3,7 +3,8 @@
 One implementation for the simulator and a real camera: the env deprojects its rendered depth with
 `deproject` (a MuJoCo camera's intrinsics from `mujoco_intrinsics`), and `cloud_source="crop"` makes the
 door cloud with `crop_door_points` (crop box, floor cut, the robot's own points removed by
-`gym_door.self_filter`, what lies behind the door's face cut by `gym_door.panel_face`), the same functions the
+`gym_door.self_filter`, what lies behind the door's face cut by `gym_door.panel_face`, isolated points dropped), the
+same functions the
 `objectcentric_depth_to_cloud` processor step runs on a real camera's frames.
 """
 
@@ -12,6 +13,7 @@ from typing import NamedTuple
 
 import fpsample
 import numpy as np
+from scipy.spatial import cKDTree
 
 from gym_door.constants import DEPTH_ENCODING_MAX
 from gym_door.panel_face import points_behind_face
@@ -32,6 +34,12 @@ CROP_BOX_HIGH = np.array([1.05, 0.52, 1.05])
 # thickest panel of the knob ranges (2.4 cm) plus depth noise, thinner than the 5 cm tail that signs the door
 # frame's normal (`panel_face.MIN_HANDLE_TAIL`), so what stays behind the face can never flip it.
 BEHIND_FACE_DEPTH = 0.04
+# [m] `crop_isolated_radius`: a crop point with no other point this close is dropped. Depth noise puts a few
+# points beyond the fixed margins, 3.6-4.3 sigma of the D435 model towards the camera: off the arm's base past the
+# self-filter's 2 cm, off the floor above the 3 cm cut. Alone, 30-60 cm from the door, such a point is kept by
+# farthest-point sampling and moves the cloud's box by half that. Wider than the gaps inside the door's cloud
+# (a handle bar stands 8 cm out on its posts, the gripper hides parts of it), narrower than the base's distance.
+ISOLATED_RADIUS = 0.10
 
 
 CLOUD_SOURCES = ("mask", "crop")  # the `cloud_source` knob: the renderer's segmentation, or as a real robot
@@ -149,6 +157,26 @@ def validate_behind_face(depth: float | None) -> float | None:
     return depth
 
 
+def validate_isolated_radius(radius: float | None) -> float | None:
+    """`crop_isolated_radius` checked: > 0 [m], or None (keep isolated points)."""
+    if radius is not None and not (np.isfinite(radius) and radius > 0):
+        raise ValueError(f"crop_isolated_radius={radius!r} must be > 0 [m], or None to keep isolated points.")
+    return radius
+
+
+def isolated_points(points: np.ndarray, radius: float) -> np.ndarray:
+    """Which points (N, 3) have no other point within `radius` [m]: (N,) bool (none of fewer than 2 points).
+
+    A surface seen by a camera gives points about a pixel apart; a depth sample alone in a ball that wide is a
+    stray one (a noise tail past a margin), not an object.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    if len(points) < 2:
+        return np.zeros(len(points), dtype=bool)
+    distance, _ = cKDTree(points).query(points, k=2, distance_upper_bound=radius)
+    return ~np.isfinite(distance[:, 1])
+
+
 def crop_door_points(
     points: np.ndarray,
     box_low: np.ndarray,
@@ -156,17 +184,21 @@ def crop_door_points(
     is_robot: Callable[[np.ndarray], np.ndarray],
     camera_position: np.ndarray,
     behind_face: float | None = BEHIND_FACE_DEPTH,
+    isolated_radius: float | None = ISOLATED_RADIUS,
 ) -> np.ndarray:
     """The door cloud of `cloud_source="crop"` before sampling: the points (N, 3) [m, base frame] inside the crop
     box [box_low, box_high] (whose floor is its low z) that `is_robot` (a placed `SelfFilter.contains`) does
     not claim, less those more than `behind_face` [m] behind the door's face as seen from `camera_position`
-    (3,) (`panel_face.points_behind_face`: the door frame behind an opened panel; None keeps them). Whatever
-    else is in the box (the door frame in the panel's plane) stays."""
+    (3,) (`panel_face.points_behind_face`: the door frame behind an opened panel; None keeps them), less those
+    with no other point within `isolated_radius` [m] (`isolated_points`: stray depth samples; None keeps them).
+    Whatever else is in the box (the door frame in the panel's plane) stays."""
     points = points[in_box(points, box_low, box_high)]
     points = points[~is_robot(points)]
-    if behind_face is None:
-        return points
-    return points[~points_behind_face(points, camera_position, behind_face)]
+    if behind_face is not None:
+        points = points[~points_behind_face(points, camera_position, behind_face)]
+    if isolated_radius is not None:
+        points = points[~isolated_points(points, isolated_radius)]
+    return points
 
 
 def door_points_from_depth(
@@ -178,6 +210,7 @@ def door_points_from_depth(
     box_high: np.ndarray,
     is_robot: Callable[[np.ndarray], np.ndarray],
     behind_face: float | None = BEHIND_FACE_DEPTH,
+    isolated_radius: float | None = ISOLATED_RADIUS,
 ) -> np.ndarray:
     """`crop_door_points` of a depth image's valid pixels (depth > 0, a camera's holes are 0); arguments as
     `deproject`. Returns (M, 3) float64 [m] in the base frame."""
@@ -189,6 +222,7 @@ def door_points_from_depth(
         is_robot,
         cam_pos,
         behind_face,
+        isolated_radius,
     )
 
 

@@ -27,7 +27,8 @@ SCENE_BOX_HIGH = np.array([1.4, 1.0, 1.4])
 # Door crop box in the base frame [m] (`cloud_source="crop"`): the door panel and handle of every placement,
 # door size and placement noise of the knob ranges (`gym_door.variations`), closed to 60 deg open, with >= 3 cm
 # to spare (tested); the floor (z = 0) is cut at 3 cm, below the lowest panel edge (4 cm at door_scale 0.8)
-# and > 4 sigma of the D435 model's depth error on the floor there.
+# and > 4 sigma of the D435 model's depth error on the floor there (not on the floor 1.6-1.8 m off that a camera
+# turned +30 deg sees beside the door: its strays above the cut go as isolated points, `ISOLATED_RADIUS`).
 CROP_BOX_LOW = np.array([-0.10, -0.80, 0.03])
 CROP_BOX_HIGH = np.array([1.05, 0.52, 1.05])
 # [m] `crop_behind_face`: points this far behind the door's face (from the camera) are cut. Thicker than the

@@ -42,8 +42,8 @@ class DoorSceneConfig:
     Door cloud: `cloud_source` "mask" (the renderer's segmentation, the default) or "crop" (as a real robot: the
     depth inside the crop box `crop_box_low` / `crop_box_high` [m, base frame; unset: the default that holds the
     door of every knob setting], the arm removed by its self-filter with `self_filter_margin` [m], and what lies
-    more than `crop_behind_face` [m] behind the door's face as the camera sees it, null: nothing, and the points
-    with no other within `crop_isolated_radius` [m], null: none);
+    more than `crop_behind_face` [m] behind the door's face as the camera sees it, null: nothing, and the
+    points with no other within `crop_isolated_radius` [m], null: none);
     `depth_noise` "none" or "realsense_d435" (a stereo RGB-D camera's errors and holes on the depth of both
     clouds and the depth image; `gym_door.depth_noise`). `obs_joint_positions` adds the arm's joints and pad
     distance, `obs_depth` the metric depth image the clouds come from (the `objectcentric_depth_to_cloud`

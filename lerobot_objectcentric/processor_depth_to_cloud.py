@@ -3,10 +3,10 @@
 What `cloud_source="crop"` does inside the door env, for frames that come from elsewhere (a real RealSense
 camera, a recorded dataset): deproject the depth with the camera's calibration, keep the points in the crop
 box above the floor, remove the robot's own points with the self-filter of its description placed at its
-joint positions, what lies behind the door's face and isolated points, and farthest-point sample the rest. It calls the env's own functions
-(`gym_door.sensing.door_points_from_depth`, `gym_door.self_filter.SelfFilter`,
-`gym_door.sensing.farthest_point_sample`): one implementation for both. Saved with the checkpoint's
-processors, so a policy carries its sensing with it.
+joint positions, what lies behind the door's face and isolated points, and farthest-point sample the rest.
+It calls the env's own functions (`gym_door.sensing.door_points_from_depth`,
+`gym_door.self_filter.SelfFilter`, `gym_door.sensing.farthest_point_sample`): one implementation for both.
+Saved with the checkpoint's processors, so a policy carries its sensing with it.
 """
 
 from dataclasses import dataclass, field

@@ -49,8 +49,9 @@ class DoorEnv(gym.Env):
     panel and handle. "crop" senses as a real robot does, from the depth alone: the points inside the crop box
     (`crop_box_low`, `crop_box_high`; its low z cuts the floor), less the robot's own points, which a
     self-filter finds from the arm's collision geometry placed by forward kinematics at the current joint
-    positions (`gym_door.self_filter`), less what lies behind the door's face (`crop_behind_face`) and the points
-    with no other near them (`crop_isolated_radius`: depth noise's strays off the arm and the floor); whatever
+    positions (`gym_door.self_filter`), less what lies behind the door's face (`crop_behind_face`) and the
+    points with no other near them (`crop_isolated_radius`: depth noise's strays off the arm and the floor);
+    whatever
     else is in the box (the door frame in the panel's plane) stays. `depth_noise`
     "realsense_d435" gives the rendered depth a stereo camera's errors and holes before anything is made
     from it (both clouds and the depth image; `gym_door.depth_noise`). With either, the sensing render draws
@@ -79,8 +80,8 @@ class DoorEnv(gym.Env):
         self_filter_margin: how far around the arm's geoms points count as the robot's [m].
         crop_behind_face: points more than this [m] behind the door's face, as the camera sees it, leave the
             crop cloud (the door frame behind an opened panel, `gym_door.panel_face`); None keeps them.
-        crop_isolated_radius: crop points with no other point within this [m] leave the crop cloud (stray depth
-            samples, `sensing.isolated_points`); None keeps them.
+        crop_isolated_radius: crop points with no other point within this [m] leave the crop cloud (stray
+            depth samples, `sensing.isolated_points`); None keeps them.
         obs_joint_positions: also put `joint_positions` (n_joints + 1,) float32 into observations: the arm's
             joints [rad] and the pad distance [m], what the self-filter is placed with (and what a real robot
             gives the `objectcentric_depth_to_cloud` processor step).

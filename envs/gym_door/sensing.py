@@ -3,8 +3,8 @@
 One implementation for the simulator and a real camera: the env deprojects its rendered depth with
 `deproject` (a MuJoCo camera's intrinsics from `mujoco_intrinsics`), and `cloud_source="crop"` makes the
 door cloud with `crop_door_points` (crop box, floor cut, the robot's own points removed by
-`gym_door.self_filter`, what lies behind the door's face cut by `gym_door.panel_face`, isolated points dropped), the
-same functions the
+`gym_door.self_filter`, what lies behind the door's face cut by `gym_door.panel_face`, isolated points
+dropped), the same functions the
 `objectcentric_depth_to_cloud` processor step runs on a real camera's frames.
 """
 
@@ -27,8 +27,9 @@ SCENE_BOX_HIGH = np.array([1.4, 1.0, 1.4])
 # Door crop box in the base frame [m] (`cloud_source="crop"`): the door panel and handle of every placement,
 # door size and placement noise of the knob ranges (`gym_door.variations`), closed to 60 deg open, with >= 3 cm
 # to spare (tested); the floor (z = 0) is cut at 3 cm, below the lowest panel edge (4 cm at door_scale 0.8)
-# and > 4 sigma of the D435 model's depth error on the floor there (not on the floor 1.6-1.8 m off that a camera
-# turned +30 deg sees beside the door: its strays above the cut go as isolated points, `ISOLATED_RADIUS`).
+# and > 4 sigma of the D435 model's depth error on the floor there (not on the floor 1.6-1.8 m off that a
+# camera turned +30 deg sees beside the door: its strays above the cut go as isolated points,
+# `ISOLATED_RADIUS`).
 CROP_BOX_LOW = np.array([-0.10, -0.80, 0.03])
 CROP_BOX_HIGH = np.array([1.05, 0.52, 1.05])
 # [m] `crop_behind_face`: points this far behind the door's face (from the camera) are cut. Thicker than the
@@ -36,10 +37,11 @@ CROP_BOX_HIGH = np.array([1.05, 0.52, 1.05])
 # frame's normal (`panel_face.MIN_HANDLE_TAIL`), so what stays behind the face can never flip it.
 BEHIND_FACE_DEPTH = 0.04
 # [m] `crop_isolated_radius`: a crop point with no other point this close is dropped. Depth noise puts a few
-# points beyond the fixed margins, 3.6-4.3 sigma of the D435 model towards the camera: off the arm's base past the
-# self-filter's 2 cm, off the floor above the 3 cm cut. Alone, 30-60 cm from the door, such a point is kept by
-# farthest-point sampling and moves the cloud's box by half that. Wider than the gaps inside the door's cloud
-# (a handle bar stands 8 cm out on its posts, the gripper hides parts of it), narrower than the base's distance.
+# points beyond the fixed margins, 3.6-4.3 sigma of the D435 model towards the camera: off the arm's base
+# past the self-filter's 2 cm, off the floor above the 3 cm cut. Alone, 30-60 cm from the door, such a point
+# is kept by farthest-point sampling and moves the cloud's box by half that. Wider than the gaps inside the
+# door's cloud (a handle bar stands 8 cm out on its posts, the gripper hides parts of it), narrower than the
+# base's distance.
 ISOLATED_RADIUS = 0.10
 
 
@@ -191,7 +193,8 @@ def crop_door_points(
     box [box_low, box_high] (whose floor is its low z) that `is_robot` (a placed `SelfFilter.contains`) does
     not claim, less those more than `behind_face` [m] behind the door's face as seen from `camera_position`
     (3,) (`panel_face.points_behind_face`: the door frame behind an opened panel; None keeps them), less those
-    with no other point within `isolated_radius` [m] (`isolated_points`: stray depth samples; None keeps them).
+    with no other point within `isolated_radius` [m] (`isolated_points`: stray depth samples; None keeps
+    them).
     Whatever else is in the box (the door frame in the panel's plane) stays."""
     points = points[in_box(points, box_low, box_high)]
     points = points[~is_robot(points)]

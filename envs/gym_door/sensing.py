@@ -4,8 +4,7 @@ One implementation for the simulator and a real camera: the env deprojects its r
 `deproject` (a MuJoCo camera's intrinsics from `mujoco_intrinsics`), and `cloud_source="crop"` makes the
 door cloud with `crop_door_points` (crop box, floor cut, the robot's own points removed by
 `gym_door.self_filter`, what lies behind the door's face cut by `gym_door.panel_face`, isolated points
-dropped), the same functions the
-`objectcentric_depth_to_cloud` processor step runs on a real camera's frames.
+dropped), the same functions the `objectcentric_depth_to_cloud` processor step runs on a real camera's frames.
 """
 
 from collections.abc import Callable
@@ -194,8 +193,7 @@ def crop_door_points(
     not claim, less those more than `behind_face` [m] behind the door's face as seen from `camera_position`
     (3,) (`panel_face.points_behind_face`: the door frame behind an opened panel; None keeps them), less those
     with no other point within `isolated_radius` [m] (`isolated_points`: stray depth samples; None keeps
-    them).
-    Whatever else is in the box (the door frame in the panel's plane) stays."""
+    them). Whatever else is in the box (the door frame in the panel's plane) stays."""
     points = points[in_box(points, box_low, box_high)]
     points = points[~is_robot(points)]
     if behind_face is not None:

@@ -189,6 +189,17 @@ def test_isolated_points_are_the_points_alone_in_their_radius():
     assert sensing.isolated_points(stray[2:], 0.05).all()
 
 
+def test_isolated_points_equal_the_all_pairs_rule():
+    """The cube shortcut gives what comparing every pair gives, on clouds dense, sparse and in between."""
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        points = rng.normal(size=(int(rng.integers(2, 300)), 3)) * rng.choice([0.05, 0.3, 1.0])
+        radius = float(rng.choice([0.02, 0.1, 0.3]))
+        squared = np.square(points[:, None] - points[None]).sum(-1)
+        np.fill_diagonal(squared, np.inf)
+        assert np.array_equal(sensing.isolated_points(points, radius), squared.min(axis=1) >= radius**2)
+
+
 @pytest.mark.parametrize(("seed", "steps"), [(1, 0), (4, 4)])
 def test_crop_cloud_drops_the_noise_strays_and_keeps_the_door(seed, steps):
     """Camera turned 30 deg on the default arc, D435 noise: a floor point above the floor cut (seed 1, first

@@ -12,7 +12,6 @@ from typing import NamedTuple
 
 import fpsample
 import numpy as np
-from scipy.spatial import cKDTree
 
 from gym_door.constants import DEPTH_ENCODING_MAX
 from gym_door.panel_face import points_behind_face
@@ -42,6 +41,7 @@ BEHIND_FACE_DEPTH = 0.04
 # door's cloud (a handle bar stands 8 cm out on its posts, the gripper hides parts of it), narrower than the
 # base's distance.
 ISOLATED_RADIUS = 0.10
+_ISOLATED_CHUNK = 256  # points alone in their cube compared with the cloud at a time (`isolated_points`)
 
 
 CLOUD_SOURCES = ("mask", "crop")  # the `cloud_source` knob: the renderer's segmentation, or as a real robot
@@ -167,16 +167,32 @@ def validate_isolated_radius(radius: float | None) -> float | None:
 
 
 def isolated_points(points: np.ndarray, radius: float) -> np.ndarray:
-    """Which points (N, 3) have no other point within `radius` [m]: (N,) bool (none of fewer than 2 points).
+    """Which points (N, 3) have no other point closer than `radius` [m]: (N,) bool (none of fewer than 2 points).
 
     A surface seen by a camera gives points about a pixel apart; a depth sample alone in a ball that wide is a
-    stray one (a noise tail past a margin), not an object.
+    stray one (a noise tail past a margin), not an object. Two points in one cube of side radius / 2 are closer
+    than the radius (at most 0.87 of it), so only the points alone in their cube are compared with the others:
+    a handful per frame, where a k-d tree over all of them cost ~1.5 ms a step.
     """
     points = np.asarray(points, dtype=np.float64)
+    isolated = np.zeros(len(points), dtype=bool)
     if len(points) < 2:
-        return np.zeros(len(points), dtype=bool)
-    distance, _ = cKDTree(points).query(points, k=2, distance_upper_bound=radius)
-    return ~np.isfinite(distance[:, 1])
+        return isolated
+    cells = np.floor(points / (0.5 * radius)).astype(np.int64)
+    cells -= cells.min(axis=0)
+    span = cells.max(axis=0) + 1
+    keys = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
+    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
+    alone = np.flatnonzero(counts[inverse] == 1)
+    columns = points.T.copy()  # one axis at a time: a sum over a last axis of 3 is ~20x slower here
+    for start in range(0, len(alone), _ISOLATED_CHUNK):
+        rows = alone[start : start + _ISOLATED_CHUNK]
+        squared = np.zeros((len(rows), len(points)))
+        for axis in columns:
+            squared += np.square(axis[rows, None] - axis[None, :])
+        squared[np.arange(len(rows)), rows] = np.inf  # not its own neighbour
+        isolated[rows] = squared.min(axis=1) >= radius**2
+    return isolated
 
 
 def crop_door_points(

@@ -101,16 +101,10 @@ class CameraRenderer:
             depth: float32 (height, width) [m] (the far plane where nothing is drawn).
             geom_ids: int32 (height, width), -1 for the background.
         """
-        self._update(data, self._sensing_option if floor else self._cloud_option)
-        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
-        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
-        rect = mujoco.MjrRect(0, 0, width, height)
-        mujoco.mjr_render(rect, self._scene, self._context)
         colour = np.empty((height, width, 3), dtype=np.uint8)
-        zbuffer = np.empty((height, width), dtype=np.float32)
-        mujoco.mjr_readPixels(colour, zbuffer, rect, self._context)
-        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = False
-        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = False
+        zbuffer = self._zbuffer(
+            data, height, width, self._sensing_option if floor else self._cloud_option, colour
+        )
         return np.flipud(self._linear_depth(zbuffer)), np.flipud(
             self._geom_ids(colour, self._segid_lookup(floor))
         )
@@ -153,15 +147,23 @@ class CameraRenderer:
             self._model, data, option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
         )
 
-    def _zbuffer(self, data: mujoco.MjData, height: int, width: int, option: mujoco.MjvOption) -> np.ndarray:
-        """The segmentation pass's depth buffer (height, width), row 0 at the bottom; the colour is not read."""
+    def _zbuffer(
+        self,
+        data: mujoco.MjData,
+        height: int,
+        width: int,
+        option: mujoco.MjvOption,
+        colour: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The segmentation pass's depth buffer (height, width), row 0 at the bottom; its id colours are read
+        into `colour` (height, width, 3) uint8 when given."""
         self._update(data, option)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
         rect = mujoco.MjrRect(0, 0, width, height)
         mujoco.mjr_render(rect, self._scene, self._context)
         zbuffer = np.empty((height, width), dtype=np.float32)
-        mujoco.mjr_readPixels(None, zbuffer, rect, self._context)
+        mujoco.mjr_readPixels(colour, zbuffer, rect, self._context)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = False
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = False
         return zbuffer

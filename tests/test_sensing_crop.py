@@ -189,8 +189,13 @@ def test_isolated_points_are_the_points_alone_in_their_radius():
     assert sensing.isolated_points(stray[2:], 0.05).all()
 
 
-def test_isolated_points_equal_the_all_pairs_rule():
-    """The cube shortcut gives what comparing every pair gives, on clouds dense, sparse and in between."""
+@pytest.mark.parametrize("grid_cells", [None, 0, 10**9])
+def test_isolated_points_equal_the_all_pairs_rule(grid_cells, monkeypatch):
+    """The cube shortcut gives what comparing every pair gives, on clouds dense, sparse and in between, with the
+    cubes counted on a grid or by a sort (forced by the grid's size limit)."""
+    if grid_cells is not None:
+        monkeypatch.setattr(sensing, "_ISOLATED_GRID_CELLS", grid_cells)
+        monkeypatch.setattr(sensing, "_ISOLATED_GRID_CELLS_PER_POINT", 0 if grid_cells == 0 else 10**6)
     rng = np.random.default_rng(0)
     for _ in range(200):
         points = rng.normal(size=(int(rng.integers(2, 300)), 3)) * rng.choice([0.05, 0.3, 1.0])
@@ -414,6 +419,28 @@ def test_behind_face_cut_keeps_the_door_and_drops_the_frame_behind_it(seed, angl
     assert not frame_cut[depth_behind < sensing.BEHIND_FACE_DEPTH - 0.01].any()
     behind = points_behind_face(door, door.mean(axis=0) - 1.5 * normal, sensing.BEHIND_FACE_DEPTH)
     assert behind[-120:].all() and not behind[:-120].any()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_face_cut_stops_refining_once_the_direction_settles(seed, monkeypatch):
+    """With depth noise wider than the 1 cm slab the refinement creeps on through many iterations; the face cut's
+    (`FACE_CUT_TOLERANCE_DEG`) stops once an iteration turns the direction by less than that, in fewer slab
+    fits, within 2.5 deg of the panel's normal (the full refinement: 0.5 deg), which moves the face by at most
+    1.2 cm at the edge of the widest panel, well inside the cut's 4 cm."""
+    rng = np.random.default_rng(seed)
+    door, _, normal = _opened_door_with_frame(rng, np.deg2rad(20.0), 0.3, (0.6, -0.2, 0.0))
+    normal = normal[:2] / np.linalg.norm(normal[:2])
+    footprint = door[:, :2] + rng.normal(0.0, 0.006, (len(door), 1)) * normal  # D435 at 1.3 m: sigma 6 mm
+    fits = []
+    densest_slab = panel_face.densest_slab
+    monkeypatch.setattr(panel_face, "densest_slab", lambda *args: fits.append(1) or densest_slab(*args))
+    full = panel_face.face_normal(footprint)
+    full_fits = len(fits)
+    fits.clear()
+    settled = panel_face.face_normal(footprint, panel_face.FACE_CUT_TOLERANCE_DEG)
+    assert len(fits) < full_fits
+    for estimate, bound in ((full, 0.5), (settled, 2.5)):
+        assert np.rad2deg(np.arccos(min(1.0, abs(estimate @ normal)))) < bound
 
 
 @settings(max_examples=60, deadline=None)

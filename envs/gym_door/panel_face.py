@@ -11,6 +11,14 @@ import numpy as np
 # Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
 FACE_SLAB_WIDTH = 0.01
 MAX_REFINEMENTS = 10
+# [deg] `points_behind_face` stops refining once an iteration turns the face's direction by less than this. With
+# D435 noise the 1 cm slab is thinner than the noise's spread on the panel, and the fit creeps 0.1-0.4 deg an
+# iteration through all `MAX_REFINEMENTS` (1.4 ms a step), each closing only ~20% of what is left; stopped here
+# (mostly after one) the face's direction is 0.9 deg off the panel's (median of expert frames; 2.5 at most)
+# instead of 0.12, which moves the face by at most 1.2 cm at the edge of the widest panel (27 cm from its
+# middle), well inside the cut's 4 cm. Exact depth converges in 3-5 iterations either way. The policy's door
+# frame (`panel_normal`) refines to the end.
+FACE_CUT_TOLERANCE_DEG = 0.5
 # Shortest tail [m] beyond the panel face that counts as the handle: longer than a panel is thick (1-4 cm,
 # which a seen free edge adds behind the face), shorter than a bar sticks out (8-10 cm). With no tail this
 # long the handle is out of view and cannot sign the normal.
@@ -60,18 +68,16 @@ def _densest_start(ordered: np.ndarray) -> int:
     values, as the window from an equal value later on holds fewer.
 
     `np.argmax(_window_counts(ordered))`, counted only from the values that can start a window as full as a
-    likely one (from the tightest run of an eighth of the values): a window from any other value holds fewer
-    (`_densest_row`)."""
-    size = len(ordered)
-    run = size // 8
+    likely one (from the tightest run of an eighth of the values, `_tightest_runs`): a window from any other
+    value holds fewer (`_fits`)."""
+    run = len(ordered) // 8
     if run < 1:
         return int(np.argmax(_window_counts(ordered)))
-    guess = int(np.argmin(ordered[run:] - ordered[:-run]))
+    guess = int(np.argmin(_tightest_runs(ordered, run)))
     best = int(np.searchsorted(ordered, ordered[guess] + FACE_SLAB_WIDTH, side="right")) - guess
     if best < 2:
         return int(np.argmax(_window_counts(ordered)))
-    slack = _SPAN_ROUNDING * (1.0 + max(abs(ordered[0]), abs(ordered[-1])))
-    starts = np.flatnonzero(ordered[best - 1 :] - ordered[: size - best + 1] <= FACE_SLAB_WIDTH + slack)
+    starts = np.flatnonzero(_fits(ordered, best))
     counts = np.searchsorted(ordered, ordered[starts] + FACE_SLAB_WIDTH, side="right") - starts
     return int(starts[np.argmax(counts)])
 
@@ -79,24 +85,34 @@ def _densest_start(ordered: np.ndarray) -> int:
 def _densest_row(ordered: np.ndarray) -> int:
     """Index of the first row of sorted values (R, N) whose densest window `FACE_SLAB_WIDTH` wide holds the most
     values: `np.argmax` of the rows' `_window_counts` maxima, counted only on the rows that can reach the count
-    of a likely row (the one with the tightest run of an eighth of its values). A row none of whose runs of c
-    values spans the width (with slack for rounding) holds fewer than c in every window, so it cannot win."""
-    rows, size = ordered.shape
-    run = size // 8
+    of a likely row (the one with the tightest run of an eighth of its values, `_tightest_runs`): the rows with
+    a run of that many values inside the width (`_fits`)."""
+    run = ordered.shape[1] // 8
     if run < 1:
         return int(np.argmax([_window_counts(row).max() for row in ordered]))
-    guess = int(np.argmin((ordered[:, run:] - ordered[:, :-run]).min(axis=1)))
+    guess = int(np.argmin(_tightest_runs(ordered, run).min(axis=1)))
     best = int(_window_counts(ordered[guess]).max())
-    reach = np.ones(rows, dtype=bool)
-    if best > 1:
-        slack = _SPAN_ROUNDING * (1.0 + np.abs(ordered[:, [0, -1]]).max())
-        # The narrowest span of `best` consecutive values of each row.
-        spans = (ordered[:, best - 1 :] - ordered[:, : size - best + 1]).min(axis=1)
-        reach = spans <= FACE_SLAB_WIDTH + slack
+    reach = _fits(ordered, best).any(axis=1) if best > 1 else np.ones(len(ordered), dtype=bool)
     reach[guess] = True
-    counts = np.full(rows, -1)
+    counts = np.full(len(ordered), -1)
     counts[reach] = [_window_counts(row).max() for row in ordered[reach]]
     return int(np.argmax(counts))
+
+
+def _tightest_runs(ordered: np.ndarray, run: int) -> np.ndarray:
+    """Spans of every `run` + 1 consecutive sorted values along the last axis (..., N - run): where the
+    narrowest is, a dense window is likely."""
+    return ordered[..., run:] - ordered[..., :-run]
+
+
+def _fits(ordered: np.ndarray, count: int) -> np.ndarray:
+    """(..., N - count + 1) bool along the last axis of sorted values: whether the `count` consecutive values
+    from each one span at most `FACE_SLAB_WIDTH` (with slack for the rounding of `value + FACE_SLAB_WIDTH`),
+    i.e. can all lie in one window. A window holding `count` values starts at one of these: where none fits,
+    every window holds fewer."""
+    slack = _SPAN_ROUNDING * (1.0 + np.abs(ordered[..., [0, -1]]).max())
+    size = ordered.shape[-1]
+    return ordered[..., count - 1 :] - ordered[..., : size - count + 1] <= FACE_SLAB_WIDTH + slack
 
 
 def _unsigned(_points: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -107,18 +123,24 @@ def refine_face(
     footprint: np.ndarray,
     direction: np.ndarray,
     sign: Callable[[np.ndarray, np.ndarray], np.ndarray] = towards_handle,
+    tolerance_deg: float | None = None,
 ) -> np.ndarray:
     """The face's direction (2,) along the floor, refined from `direction`: fit the densest slab across it
-    again until the slab stops changing, so the slab converges onto the face. `sign` orients each normal
-    before its slab is taken (the slab's tie-breaking follows it)."""
+    again until the slab stops changing (or, with `tolerance_deg`, the direction turns by less than that),
+    at most `MAX_REFINEMENTS` times, so the slab converges onto the face. `sign` orients each normal before
+    its slab is taken (the slab's tie-breaking follows it)."""
     previous = None
+    settled = None if tolerance_deg is None else np.cos(np.deg2rad(tolerance_deg))
     for _ in range(MAX_REFINEMENTS):
         members = densest_slab(footprint, sign(footprint, np.array([-direction[1], direction[0]])))
         if len(members) < 3 or (previous is not None and np.array_equal(members, previous)):
             break
         slab = footprint[members]
-        direction = np.linalg.svd(slab - slab.mean(axis=0), full_matrices=False)[2][0]
-        previous = members
+        refined = np.linalg.svd(slab - slab.mean(axis=0), full_matrices=False)[2][0]
+        turned_little = settled is not None and abs(refined @ direction) >= settled
+        direction, previous = refined, members
+        if turned_little:
+            break
     return direction
 
 
@@ -133,18 +155,21 @@ def panel_normal(footprint: np.ndarray) -> np.ndarray:
     return towards_handle(footprint, np.array([-direction[1], direction[0]]))
 
 
-def face_normal(footprint: np.ndarray) -> np.ndarray:
+def face_normal(footprint: np.ndarray, tolerance_deg: float | None = None) -> np.ndarray:
     """Unit normal (2,) of the largest face in the floor plane, unsigned, robust to a second face beside it.
 
     The principal axis that `panel_normal` starts from lies between two faces of similar extent (an opened
     panel and the door frame it swung out of), and the slab refinement can settle there. Here the start is the
     direction, of `FACE_DIRECTIONS` evenly spaced, whose densest slab holds the most points (a Hough transform
-    of the footprint's lines, on every `FACE_SEARCH_STRIDE`-th point), then refined as `panel_normal` does.
+    of the footprint's lines, on every `FACE_SEARCH_STRIDE`-th point), then refined as `panel_normal` does
+    (`refine_face`, to `tolerance_deg`).
     """
     sample = footprint[::FACE_SEARCH_STRIDE]
     # One sort for all directions (the slabs' sizes need the sorted values only, not their order).
     ordered = np.sort(np.stack([sample @ normal for normal in _SEARCH_NORMALS]), axis=1)
-    direction = refine_face(footprint, _SEARCH_DIRECTIONS[_densest_row(ordered)], sign=_unsigned)
+    direction = refine_face(
+        footprint, _SEARCH_DIRECTIONS[_densest_row(ordered)], sign=_unsigned, tolerance_deg=tolerance_deg
+    )
     return np.array([-direction[1], direction[0]])
 
 
@@ -156,13 +181,13 @@ def points_behind_face(points: np.ndarray, camera_position: np.ndarray, depth: f
     opened panel the static door frame (its posts and header) swings out of the panel's plane; left in the cloud
     it moves the cloud's box by up to half the panel's width and outreaches the handle in front, so that the
     policy's door frame (`towards_handle`) flips. A panel is at most 2.4 cm thick in the door world's range and
-    a handle stands in front of it, so neither is cut at the default depth (`sensing.BEHIND_FACE_DEPTH`).
-    Fewer than 3 points (no face to fit): none.
+    a handle stands in front of it, so neither is cut at the default depth (`sensing.BEHIND_FACE_DEPTH`). The
+    face's direction is refined to `FACE_CUT_TOLERANCE_DEG`. Fewer than 3 points (no face to fit): none.
     """
     points = np.asarray(points, dtype=np.float64)
     if len(points) < 3:
         return np.zeros(len(points), dtype=bool)
-    normal = face_normal(points[:, :2])
+    normal = face_normal(points[:, :2], FACE_CUT_TOLERANCE_DEG)
     across = points[:, :2] @ normal
     face = np.median(across)
     if np.asarray(camera_position, dtype=np.float64)[:2] @ normal < face:

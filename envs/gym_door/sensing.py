@@ -42,6 +42,10 @@ BEHIND_FACE_DEPTH = 0.04
 # base's distance.
 ISOLATED_RADIUS = 0.10
 _ISOLATED_CHUNK = 256  # points alone in their cube compared with the cloud at a time (`isolated_points`)
+# `isolated_points` counts the points per cube on a dense grid of the cloud's extent when it has at most this many
+# cubes per point plus this many (a door cloud spans ~1,000, the crop box ~13,000), with `np.unique` (a sort) when the cloud is larger.
+_ISOLATED_GRID_CELLS_PER_POINT = 16
+_ISOLATED_GRID_CELLS = 65536
 
 
 CLOUD_SOURCES = ("mask", "crop")  # the `cloud_source` knob: the renderer's segmentation, or as a real robot
@@ -172,19 +176,27 @@ def isolated_points(points: np.ndarray, radius: float) -> np.ndarray:
     A surface seen by a camera gives points about a pixel apart; a depth sample alone in a ball that wide is a
     stray one (a noise tail past a margin), not an object. Two points in one cube of side radius / 2 are closer
     than the radius (at most 0.87 of it), so only the points alone in their cube are compared with the others:
-    a handful per frame, where a k-d tree over all of them cost ~1.5 ms a step.
+    a handful per frame, where a k-d tree over all of them cost ~1.5 ms a step. The points per cube are counted
+    on a grid of the cloud's extent (`np.bincount`; a sort cost twice as much).
     """
     points = np.asarray(points, dtype=np.float64)
     isolated = np.zeros(len(points), dtype=bool)
     if len(points) < 2:
         return isolated
-    cells = np.floor(points / (0.5 * radius)).astype(np.int64)
-    cells -= cells.min(axis=0)
-    span = cells.max(axis=0) + 1
-    keys = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
-    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
-    alone = np.flatnonzero(counts[inverse] == 1)
-    columns = points.T.copy()  # one axis at a time: a sum over a last axis of 3 is ~20x slower here
+    columns = points.T.copy()  # one axis at a time: a reduction over a last axis of 3 is ~20x slower here
+    cells = [np.floor(axis / (0.5 * radius)).astype(np.int64) for axis in columns]
+    for axis in cells:
+        axis -= axis.min()
+    span = [int(axis.max()) + 1 for axis in cells]
+    keys = cells[0] * span[1]
+    keys += cells[1]
+    keys *= span[2]
+    keys += cells[2]
+    if span[0] * span[1] * span[2] <= _ISOLATED_GRID_CELLS_PER_POINT * len(points) + _ISOLATED_GRID_CELLS:
+        alone = np.flatnonzero(np.bincount(keys)[keys] == 1)  # a count per cell of the grid: no sort
+    else:  # points spread far (a real camera's whole frame): count the occupied cells only
+        _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
+        alone = np.flatnonzero(counts[inverse] == 1)
     for start in range(0, len(alone), _ISOLATED_CHUNK):
         rows = alone[start : start + _ISOLATED_CHUNK]
         squared = np.zeros((len(rows), len(points)))

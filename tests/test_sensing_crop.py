@@ -19,7 +19,7 @@ from gym_door import variations as v
 from gym_door.env import DoorEnv
 from gym_door.expert import DoorExpert
 from gym_door.panel_face import points_behind_face
-from gym_door.self_filter import DEFAULT_MARGIN, SelfFilter, hull_planes
+from gym_door.self_filter import DEFAULT_MARGIN, SelfFilter, _distance_outside, hull_planes
 from lerobot_objectcentric.env_config import DoorEnv as DoorEnvConfig
 from lerobot_objectcentric.geometry import door_rotation_from_points
 from lerobot_objectcentric.processor_depth_to_cloud import DepthToCloudProcessorStep
@@ -125,6 +125,44 @@ def test_self_filter_removes_every_point_of_the_arm_at_random_joints(robot):
         filt.place(np.append(q, width))
         points = _surface_samples(model, data, drawn, rng)
         assert filt.contains(points).all()
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5e"])
+def test_self_filter_equals_its_rule_geom_by_geom(robot):
+    """`contains`'s vectorised pairs give the rule written geom by geom: a point is the robot's when, for some
+    geom, it is inside the geom's inflated bounding sphere and its inflated bounding box (in the geom's frame)
+    and at most `margin` outside it (meshes: the largest plane violation), on points scattered around the arm."""
+    rng = np.random.default_rng(3)
+    model = scene.build_scene_model(1.0, robot)
+    data = mujoco.MjData(model)
+    filt = SelfFilter(robot)
+    arm_root = model.body(filt.arm.base_body).id
+    drawn = np.flatnonzero(
+        (model.body_rootid[model.geom_bodyid] == arm_root) & (model.geom_group == c.SENSING_GEOM_GROUP)
+    )
+    joints = [model.joint(j) for j in filt.arm.joints]
+    for _ in range(3):
+        q = np.array([rng.uniform(*j.range) for j in joints])
+        data.qpos[[j.qposadr[0] for j in joints]] = q
+        mujoco.mj_kinematics(model, data)
+        filt.place(np.append(q, rng.uniform(0.0, c.GRIPPER_MAX_WIDTH)))
+        surface = _surface_samples(model, data, drawn, rng)
+        points = surface + rng.normal(0.0, 0.03, surface.shape)
+        expected = np.zeros(len(points), dtype=bool)
+        for i in range(len(filt.geoms)):
+            offset = points - filt._pos[i]
+            local = offset @ filt._rot[i]
+            near = np.einsum("ij,ij->i", offset, offset) <= filt._radius[i] ** 2
+            near &= np.all((local >= filt._box[i, 0]) & (local <= filt._box[i, 1]), axis=1)
+            if filt._types[i] == mujoco.mjtGeom.mjGEOM_MESH:
+                normals, offsets = filt._planes[i]
+                outside = (local @ normals + offsets).max(axis=1)
+            else:
+                size = np.broadcast_to(filt._size[i], local.shape)
+                outside = _distance_outside(int(filt._types[i]), local, size)
+            expected |= near & (outside <= filt.margin)
+        assert 0.2 < expected.mean() < 0.9
+        np.testing.assert_array_equal(filt.contains(points), expected)
 
 
 def _linkage_joint_names(filt: SelfFilter) -> list[str]:

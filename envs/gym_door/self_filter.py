@@ -139,8 +139,9 @@ class SelfFilter:
         # type over all its geoms' pairs at once (`_distance_outside`).
         self._meshes = [i for i in range(len(geoms)) if self._types[i] == mujoco.mjtGeom.mjGEOM_MESH]
         self._primitive_kinds = sorted({int(t) for t in self._types} - {int(mujoco.mjtGeom.mjGEOM_MESH)})
-        self._pos = np.zeros((len(geoms), 3))
-        self._rot = np.tile(np.eye(3), (len(geoms), 1, 1))
+        # The bounding boxes' corners as rows (3, G), for the per-pair test on contiguous rows (`contains`).
+        self._box_low_rows, self._box_high_rows = (np.ascontiguousarray(self._box[:, k].T) for k in (0, 1))
+        self._set_pose(np.zeros((len(geoms), 3)), np.tile(np.eye(3), (len(geoms), 1, 1)))
 
     @property
     def num_joints(self) -> int:
@@ -166,8 +167,14 @@ class SelfFilter:
         for column, adr in enumerate(self._linkage_qpos):
             self.data.qpos[adr] = np.interp(width, self._widths, self._linkage[:, column])
         mujoco.mj_kinematics(self.model, self.data)
-        self._pos = self.data.geom_xpos[self.geoms].copy()
-        self._rot = self.data.geom_xmat[self.geoms].reshape(-1, 3, 3).copy()
+        self._set_pose(self.data.geom_xpos[self.geoms], self.data.geom_xmat[self.geoms].reshape(-1, 3, 3))
+
+    def _set_pose(self, pos: np.ndarray, rot: np.ndarray) -> None:
+        """The geoms' positions (G, 3) and rotations (G, 3, 3), copied, and as rows: positions (3, G) and the
+        rotations' entries (9, G) row by row (`contains` gathers them per pair)."""
+        self._pos, self._rot = pos.copy(), rot.copy()
+        self._pos_rows = np.ascontiguousarray(self._pos.T)
+        self._rot_rows = np.ascontiguousarray(self._rot.reshape(-1, 9).T)
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: which points (N, 3) [m, base frame] are within `margin` of the placed arm's geoms."""
@@ -185,16 +192,20 @@ class SelfFilter:
         geom, point = np.divmod(
             np.flatnonzero(np.ascontiguousarray((squared <= np.square(self._radius)[None]).T)), len(near)
         )
-        # Every pair's point in its geom's frame at once (R^T (p - c), written out: einsum is slower here),
-        # then the geom's inflated bounding box in its frame: a tighter cut than the sphere, before the planes.
-        offset, rot = near[point], self._rot.reshape(-1, 9)[geom]  # rot: each pair's R row by row
-        offset -= self._pos[geom]
-        local = offset[:, :1] * rot[:, 0:3]
-        local += offset[:, 1:2] * rot[:, 3:6]
-        local += offset[:, 2:] * rot[:, 6:9]
-        within = (local >= self._box[geom, 0]) & (local <= self._box[geom, 1])
-        keep = within[:, 0] & within[:, 1] & within[:, 2]
-        geom, point, local = geom[keep], point[keep], local[keep]
+        # Every pair's point in its geom's frame at once (R^T (p - c), written out: einsum is slower here), one
+        # coordinate per contiguous row, then the geom's inflated bounding box in its frame: a tighter cut than the
+        # sphere, before the planes.
+        offset = np.ascontiguousarray(near.T)[:, point]  # (3, pairs)
+        offset -= self._pos_rows[:, geom]
+        rot = self._rot_rows[:, geom]  # (9, pairs): each pair's R row by row
+        local = np.empty_like(offset)
+        for axis in range(3):
+            np.multiply(offset[0], rot[axis], out=local[axis])
+            local[axis] += offset[1] * rot[3 + axis]
+            local[axis] += offset[2] * rot[6 + axis]
+        within = (local >= self._box_low_rows[:, geom]) & (local <= self._box_high_rows[:, geom])
+        keep = np.flatnonzero(within[0] & within[1] & within[2])
+        geom, point, local = geom[keep], point[keep], np.ascontiguousarray(local[:, keep].T)
         outside = np.empty(len(geom))
         bounds = np.searchsorted(geom, np.arange(len(self.geoms) + 1)).tolist()
         # Meshes: the largest plane violation (at most the distance); each geom's pairs are one run of the pairs.

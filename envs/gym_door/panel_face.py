@@ -19,6 +19,10 @@ MAX_REFINEMENTS = 10
 # middle), well inside the cut's 4 cm. Exact depth converges in 3-5 iterations either way. The policy's door
 # frame (`panel_normal`) refines to the end.
 FACE_CUT_TOLERANCE_DEG = 0.5
+# `points_behind_face` refines the face on every this-many-th point, as the search does (`FACE_SEARCH_STRIDE`):
+# 0.15-0.2 ms less a step, the same accuracy on expert frames (median 0.07 deg off the panel with exact depth,
+# 0.9 with noise); the face's median and the cut take every point.
+FACE_CUT_FIT_STRIDE = 4
 # Shortest tail [m] beyond the panel face that counts as the handle: longer than a panel is thick (1-4 cm,
 # which a seen free edge adds behind the face), shorter than a bar sticks out (8-10 cm). With no tail this
 # long the handle is out of view and cannot sign the normal.
@@ -155,21 +159,20 @@ def panel_normal(footprint: np.ndarray) -> np.ndarray:
     return towards_handle(footprint, np.array([-direction[1], direction[0]]))
 
 
-def face_normal(footprint: np.ndarray, tolerance_deg: float | None = None) -> np.ndarray:
+def face_normal(footprint: np.ndarray, tolerance_deg: float | None = None, fit_stride: int = 1) -> np.ndarray:
     """Unit normal (2,) of the largest face in the floor plane, unsigned, robust to a second face beside it.
 
     The principal axis that `panel_normal` starts from lies between two faces of similar extent (an opened
     panel and the door frame it swung out of), and the slab refinement can settle there. Here the start is the
     direction, of `FACE_DIRECTIONS` evenly spaced, whose densest slab holds the most points (a Hough transform
     of the footprint's lines, on every `FACE_SEARCH_STRIDE`-th point), then refined as `panel_normal` does
-    (`refine_face`, to `tolerance_deg`).
+    (`refine_face`, to `tolerance_deg`, on every `fit_stride`-th point).
     """
     sample = footprint[::FACE_SEARCH_STRIDE]
     # One sort for all directions (the slabs' sizes need the sorted values only, not their order).
     ordered = np.sort(np.stack([sample @ normal for normal in _SEARCH_NORMALS]), axis=1)
-    direction = refine_face(
-        footprint, _SEARCH_DIRECTIONS[_densest_row(ordered)], sign=_unsigned, tolerance_deg=tolerance_deg
-    )
+    start = _SEARCH_DIRECTIONS[_densest_row(ordered)]
+    direction = refine_face(footprint[::fit_stride], start, sign=_unsigned, tolerance_deg=tolerance_deg)
     return np.array([-direction[1], direction[0]])
 
 
@@ -182,12 +185,13 @@ def points_behind_face(points: np.ndarray, camera_position: np.ndarray, depth: f
     it moves the cloud's box by up to half the panel's width and outreaches the handle in front, so that the
     policy's door frame (`towards_handle`) flips. A panel is at most 2.4 cm thick in the door world's range and
     a handle stands in front of it, so neither is cut at the default depth (`sensing.BEHIND_FACE_DEPTH`). The
-    face's direction is refined to `FACE_CUT_TOLERANCE_DEG`. Fewer than 3 points (no face to fit): none.
+    face's direction is refined to `FACE_CUT_TOLERANCE_DEG` on every `FACE_CUT_FIT_STRIDE`-th point. Fewer than
+    3 points (no face to fit): none.
     """
     points = np.asarray(points, dtype=np.float64)
     if len(points) < 3:
         return np.zeros(len(points), dtype=bool)
-    normal = face_normal(points[:, :2], FACE_CUT_TOLERANCE_DEG)
+    normal = face_normal(points[:, :2], FACE_CUT_TOLERANCE_DEG, FACE_CUT_FIT_STRIDE)
     across = points[:, :2] @ normal
     face = np.median(across)
     if np.asarray(camera_position, dtype=np.float64)[:2] @ normal < face:

@@ -42,8 +42,9 @@ BEHIND_FACE_DEPTH = 0.04
 # base's distance.
 ISOLATED_RADIUS = 0.10
 _ISOLATED_CHUNK = 256  # points alone in their cube compared with the cloud at a time (`isolated_points`)
-# `isolated_points` counts the points per cube on a dense grid of the cloud's extent when it has at most this many
-# cubes per point plus this many (a door cloud spans ~1,000, the crop box ~13,000), with `np.unique` (a sort) when the cloud is larger.
+# `isolated_points` counts the points per cube on a dense grid of the cloud's extent when it has at most this
+# many cubes per point plus this many (a door cloud spans ~1,000, the crop box ~13,000), else with `np.unique`
+# (a sort) on the occupied cubes only.
 _ISOLATED_GRID_CELLS_PER_POINT = 16
 _ISOLATED_GRID_CELLS = 65536
 

@@ -4,11 +4,13 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from lerobot_objectcentric.benchmark import run as benchmark
 from lerobot_objectcentric.benchmark.config import METHODS, BenchmarkConfig
 from lerobot_objectcentric.benchmark.jobs import COMMAND_LOG, EVAL_INFO
 from lerobot_objectcentric.benchmark.paths import recorded_results_folders, relative_paths
-from lerobot_objectcentric.benchmark.report import busy_hours, main, relocate
+from lerobot_objectcentric.benchmark.report import busy_hours, compare_table, main, relocate
 from lerobot_objectcentric.env_config import DoorEnv
 
 
@@ -215,7 +217,27 @@ def test_compare_gives_what_each_method_loses_from_mask_to_crop_and_noise(tmp_pa
     rows = {
         line.split(" | ")[0].removeprefix("| "): line for line in table.splitlines() if line.startswith("| ")
     }
-    assert rows[METHODS["act"].label].endswith("| 75.0 ± 0.0 | 25.0 ± 0.0 | -50.0 |")
-    assert rows[METHODS["dp3"].label].endswith("| 50.0 ± 0.0 | - | - |")  # not run with crop
-    assert rows[METHODS["objectcentric_act"].label].endswith("| - | 100.0 ± 0.0 | - |")
+    assert rows[METHODS["act"].label].endswith("| 75.0 ± 0.0 (0) | 25.0 ± 0.0 (0) | -50.0 | -50.0 (0) |")
+    assert rows[METHODS["dp3"].label].endswith("| 50.0 ± 0.0 (0) | - | - | - |")  # not run with crop
+    assert rows[METHODS["objectcentric_act"].label].endswith("| - | 100.0 ± 0.0 (0) | - | - |")
     assert "also differ" not in table
+
+
+def test_compare_also_gives_the_change_on_the_seeds_both_runs_have():
+    """Mask over seeds 0-2 and crop over seed 0 alone: the plain change mixes seeds, the shared one does not."""
+    entry = lambda seeds, per_seed: {  # noqa: E731
+        "seeds": seeds, "average": {"mean": float(np.mean(per_seed)), "std": 0.0, "per_seed": per_seed},
+    }  # fmt: skip
+    results = [
+        {
+            "settings": {"env": env},
+            "methods": {"dp3": {"label": "DP3"}},
+            "summary_by_robot": {"panda": {"dp3": e}},
+        }
+        for env, e in (
+            ({}, entry([0, 1, 2], [43.75, 48.75, 48.75])),
+            ({"cloud_source": "crop"}, entry([0], [37.5])),
+        )
+    ]
+    row = next(line for line in compare_table(*results).splitlines() if line.startswith("| DP3"))
+    assert row == "| DP3 | 47.1 ± 0.0 (0, 1, 2) | 37.5 ± 0.0 (0) | -9.6 | -6.2 (0) |"

@@ -441,16 +441,36 @@ _COMPARED_SETTINGS = ("num_demos", "eval_episodes", "episode_length", "eval_epis
                       "variations", "device", "amp")  # fmt: skip
 
 
+def _seeds(seeds: list[int]) -> str:
+    return ", ".join(str(seed) for seed in seeds)
+
+
+def _shared_seed_change(base: dict, other: dict) -> str:
+    """The change of a method's average success over the seeds both summaries have, e.g. "-6.2 (0)"."""
+    shared = [seed for seed in base["seeds"] if seed in other["seeds"]]
+    if not shared:
+        return "-"
+    means = [
+        float(np.mean([entry["average"]["per_seed"][entry["seeds"].index(seed)] for seed in shared]))
+        for entry in (base, other)
+    ]
+    return f"{means[1] - means[0]:+.1f} ({_seeds(shared)})"
+
+
 def compare_table(base: dict, other: dict, robot: str = TRAIN_ROBOT) -> str:
     """What each method loses from the results `base` to `other` (e.g. `mask` to `crop` + noise): its average
-    success [%] in each (mean ± std over its seeds), and the difference of the means in points.
+    success [%] in each (mean ± std over its seeds, the seeds in brackets), the difference of the means in
+    points, and the difference over only the seeds both have (two runs often have different seeds).
 
     A method in only one of them gets "-" in the other; the settings the two runs do not share (other than
     the env) are listed under the table, as they make the difference more than the sensing's.
     """
     labels = [sensing_label(r["settings"]) for r in (base, other)]
     summaries = [r["summary_by_robot"].get(robot, {}) for r in (base, other)]
-    header = ["Method", f"average (%), {labels[0]}", f"average (%), {labels[1]}", "change (points)"]
+    header = [
+        "Method", f"average (%), {labels[0]}", f"average (%), {labels[1]}", "change (points)",
+        "change on the seeds in both (points)",
+    ]  # fmt: skip
     lines = [
         f"## What each method loses from `{labels[0]}` to `{labels[1]}` ({ARM_NAMES.get(robot, robot)})",
         "| " + " | ".join(header) + " |",
@@ -459,12 +479,12 @@ def compare_table(base: dict, other: dict, robot: str = TRAIN_ROBOT) -> str:
     methods = {**base["methods"], **other["methods"]}
     for name in [m for m in methods if any(m in s for s in summaries)]:
         entries = [s.get(name) for s in summaries]
-        cells = [_cell(e["average"]) if e else "-" for e in entries]
+        cells = [f"{_cell(e['average'])} ({_seeds(e['seeds'])})" if e else "-" for e in entries]
         both = all(entries)
-        difference = entries[1]["average"]["mean"] - entries[0]["average"]["mean"] if both else None
+        difference = f"{entries[1]['average']['mean'] - entries[0]['average']['mean']:+.1f}" if both else "-"
         lines.append(
-            f"| {methods[name]['label']} | {cells[0]} | {cells[1]} | "
-            + (f"{difference:+.1f}" if difference is not None else "-")
+            f"| {methods[name]['label']} | {cells[0]} | {cells[1]} | {difference} | "
+            + (_shared_seed_change(*entries) if both else "-")
             + " |"
         )
     differing = [

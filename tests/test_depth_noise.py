@@ -107,6 +107,66 @@ def test_noise_is_deterministic_under_a_seed():
     assert first.dtype == np.float32 and first.shape == depth.shape
 
 
+def _hole_probability_rule(depth: np.ndarray, k: Intrinsics) -> np.ndarray:
+    """The module docstring's hole rules written out plainly (all pairs of columns, 3-D normals): the statement
+    that the compiled `hole_probability` must equal."""
+    width = depth.shape[1]
+    columns = np.arange(width) - k.fx * MODEL.baseline / np.maximum(depth, 1e-6)  # landing in the right image
+    right_of = np.triu(np.ones((width, width), dtype=bool), 1)  # [u, u']: u' strictly right of u
+    occluded = ((columns[:, None, :] <= columns[:, :, None]) & right_of).any(axis=2) | (columns < -0.5)
+    edges = np.zeros(depth.shape, dtype=bool)
+    for axis in (0, 1):
+        first, second = np.moveaxis(depth, axis, 0)[:-1], np.moveaxis(depth, axis, 0)[1:]
+        jump = np.abs(second - first) > MODEL.edge_jump * np.minimum(first, second)
+        np.moveaxis(edges, axis, 0)[:-1] |= jump
+        np.moveaxis(edges, axis, 0)[1:] |= jump
+    rows, cols = np.indices(depth.shape)
+    rays = np.stack([(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones(depth.shape)], -1)
+    tangents = []  # dP/du and dP/dv of P = z * ray: z' * ray + z * d(ray)
+    for axis, ray_step in ((1, [1.0 / k.fx, 0.0, 0.0]), (0, [0.0, 1.0 / k.fy, 0.0])):
+        z = np.moveaxis(depth, axis, 0)
+        backward = np.concatenate([z[1:2] - z[:1], z[1:] - z[:-1]])  # the inner neighbour at the borders
+        forward = np.concatenate([z[1:] - z[:-1], z[-1:] - z[-2:-1]])
+        # One-sided, the smaller depth step (backward on a tie).
+        slope = np.moveaxis(np.where(np.abs(forward) <= np.abs(backward), forward, backward), 0, axis)
+        tangents.append(slope[..., None] * rays + depth[..., None] * np.array(ray_step))
+    normal = np.cross(*tangents)
+    cosine = np.abs((normal * rays).sum(-1)) / np.maximum(
+        np.linalg.norm(normal, axis=-1) * np.linalg.norm(rays, axis=-1), 1e-300
+    )
+    incidence = np.rad2deg(np.arccos(np.clip(cosine, 0.0, 1.0)))
+    ramp = (incidence - MODEL.grazing_start_deg) / (MODEL.grazing_end_deg - MODEL.grazing_start_deg)
+    grazing = np.clip(ramp, 0.0, 1.0)
+    edge = np.where(edges, min(1.0, MODEL.edge_band_px * k.fx / MODEL.native_focal_px), 0.0)
+    probability = 1.0 - (1.0 - grazing) * (1.0 - edge)
+    certain = occluded | (depth < MODEL.min_depth) | (depth > MODEL.max_depth)
+    return np.where(certain, 1.0, probability)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_noise_equals_its_rules_pixel_by_pixel(seed):
+    """The compiled per-pixel model gives what its rules give written out plainly, on boxes before a tilted
+    wall (edges, occlusion bands, grazing faces), and `apply` is those holes and the rounded noisy depth from
+    its two draws (one uniform, then one normal, per pixel)."""
+    rng = np.random.default_rng(seed)
+    size, focal = 48, 40.0
+    depth, _ = _plane_depth(size, focal, rng.uniform(1.0, 3.0), rng.uniform(0.0, 80.0))
+    for _ in range(3):  # near boxes
+        v, u = rng.integers(0, size - 8, 2)
+        depth[v : v + rng.integers(3, 12), u : u + rng.integers(3, 12)] = rng.uniform(0.1, 1.0)
+    k = _intrinsics(size, focal)
+    expected = _hole_probability_rule(depth, k)
+    probability = MODEL.hole_probability(depth, k)
+    np.testing.assert_allclose(probability, expected, rtol=0, atol=1e-9)
+    assert 0.05 < (probability > 0).mean() < 0.95
+    noisy = MODEL.apply(depth, k, np.random.default_rng(seed))
+    draws = np.random.default_rng(seed)
+    hole = draws.random(depth.shape) < probability
+    value = np.rint((depth + MODEL.sigma(depth) * draws.standard_normal(depth.shape)) / MODEL.depth_unit)
+    value *= MODEL.depth_unit
+    np.testing.assert_array_equal(noisy, np.where(hole | (value <= 0), 0.0, value).astype(np.float32))
+
+
 def test_unknown_model_names_the_knob():
     assert get_depth_noise("none") is None
     with pytest.raises(ValueError, match="depth_noise='kinect'"):

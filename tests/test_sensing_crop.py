@@ -19,7 +19,7 @@ from gym_door import variations as v
 from gym_door.env import DoorEnv
 from gym_door.expert import DoorExpert
 from gym_door.panel_face import points_behind_face
-from gym_door.self_filter import DEFAULT_MARGIN, SelfFilter, _distance_outside, hull_planes
+from gym_door.self_filter import DEFAULT_MARGIN, SelfFilter, hull_planes
 from lerobot_objectcentric.env_config import DoorEnv as DoorEnvConfig
 from lerobot_objectcentric.geometry import door_rotation_from_points
 from lerobot_objectcentric.processor_depth_to_cloud import DepthToCloudProcessorStep
@@ -159,10 +159,27 @@ def test_self_filter_equals_its_rule_geom_by_geom(robot):
                 outside = (local @ normals + offsets).max(axis=1)
             else:
                 size = np.broadcast_to(filt._size[i], local.shape)
-                outside = _distance_outside(int(filt._types[i]), local, size)
+                outside = _primitive_distance_outside(int(filt._types[i]), local, size)
             expected |= near & (outside <= filt.margin)
         assert 0.2 < expected.mean() < 0.9
         np.testing.assert_array_equal(filt.contains(points), expected)
+
+
+def _primitive_distance_outside(kind: int, local: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """The rule's distance [m] outside a primitive geom (<= 0 inside), of points (n, 3) in its frame, with its
+    MuJoCo size (n, 3): box, sphere, capsule (a segment of half-length size[1]), cylinder."""
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return np.linalg.norm(np.maximum(np.abs(local) - size, 0.0), axis=1)
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return np.linalg.norm(local, axis=1) - size[:, 0]
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        axis = np.zeros_like(local)
+        axis[:, 2] = np.clip(local[:, 2], -size[:, 1], size[:, 1])
+        return np.linalg.norm(local - axis, axis=1) - size[:, 0]
+    assert kind == mujoco.mjtGeom.mjGEOM_CYLINDER
+    radial = np.linalg.norm(local[:, :2], axis=1) - size[:, 0]
+    axial = np.abs(local[:, 2]) - size[:, 1]
+    return np.where((radial > 0) & (axial > 0), np.hypot(radial, axial), np.maximum(radial, axial))
 
 
 def _linkage_joint_names(filt: SelfFilter) -> list[str]:

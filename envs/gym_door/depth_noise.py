@@ -45,6 +45,7 @@ Numbers of the `REALSENSE_D435` preset and where they come from:
 import functools
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from gym_door.sensing import Intrinsics
@@ -83,32 +84,11 @@ class StereoDepthNoise:
 
     def occluded(self, depth: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
         """(H, W) bool: pixels the right imager cannot see (the occlusion and left-border bands)."""
-        disparity = intrinsics.fx * self.baseline / np.maximum(depth, 1e-6)
-        right_column = np.arange(depth.shape[1]) - disparity  # where each pixel lands in the right image
-        # Smallest right-image column of the pixels strictly right of each pixel, along its row (a running
-        # minimum from the right, written straight into place).
-        right_of = np.empty_like(right_column)
-        right_of[:, -1] = np.inf
-        np.minimum.accumulate(right_column[:, :0:-1], axis=1, out=right_of[:, -2::-1])
-        return (right_of <= right_column) | (right_column < -0.5)
+        return _occluded(_float64(depth), intrinsics.fx * self.baseline)
 
     def edges(self, depth: np.ndarray) -> np.ndarray:
         """(H, W) bool: pixels with a 4-neighbour whose depth differs by more than `edge_jump` of theirs."""
-        depth = np.asarray(depth)
-        return self._edges(depth, [np.diff(depth, axis=axis) for axis in (0, 1)])
-
-    def _edges(self, depth: np.ndarray, steps: list[np.ndarray]) -> np.ndarray:
-        """`edges` from the depth's differences between neighbours (`np.diff` along axes 0 and 1)."""
-        edge = np.zeros(depth.shape, dtype=bool)
-        for axis, step in enumerate(steps):
-            before = [slice(None)] * 2
-            after = [slice(None)] * 2
-            before[axis], after[axis] = slice(None, -1), slice(1, None)
-            first, second = depth[tuple(before)], depth[tuple(after)]  # views, no copies
-            jump = np.abs(step) > self.edge_jump * np.minimum(first, second)
-            edge[tuple(before)] |= jump
-            edge[tuple(after)] |= jump
-        return edge
+        return _edges(_float64(depth), self.edge_jump)
 
     def incidence_deg(self, depth: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
         """(H, W) angle [deg] between the surface normal (from the depth's gradient) and the viewing ray."""
@@ -122,75 +102,183 @@ class StereoDepthNoise:
         (a, b, 1) is z^2 / (fx fy): per-pixel arithmetic, no 3-D arrays. The gradient is one-sided, towards
         the neighbour nearer in depth, so a pixel at a depth edge gets the normal of its own surface, not a
         grazing one across the step."""
-        z = np.asarray(depth, dtype=np.float64)
-        return self._incidence_cosine(z, intrinsics, [np.diff(z, axis=axis) for axis in (0, 1)])
-
-    def _incidence_cosine(self, z: np.ndarray, intrinsics: Intrinsics, steps: list[np.ndarray]) -> np.ndarray:
-        """`incidence_cosine` of the float64 depth z from its differences (`np.diff` along axes 0 and 1), in
-        place where it can be (the same arithmetic, fewer temporaries)."""
-        fx, fy = intrinsics.fx, intrinsics.fy
-        a, b, ray_norm = _ray_terms(intrinsics, z.shape)
-        z_v, z_u = _one_sided_gradient(steps[0], axis=0), _one_sided_gradient(steps[1], axis=1)
-        scaled = z / (fx * fy)
-        # |normal|^2 = nx^2 + ny^2 + nz^2, nx = -z_u / fy and ny = -z_v / fx (their squares drop the signs).
-        nz = a * z_u
-        nz /= fy
-        term = b * z_v
-        term /= fx
-        nz += term
-        nz += scaled
-        np.divide(z_u, fy, out=z_u)
-        norm = np.square(z_u, out=z_u)
-        np.divide(z_v, fx, out=z_v)
-        norm += np.square(z_v, out=z_v)
-        norm += np.square(nz, out=nz)
-        normal = np.sqrt(norm, out=norm)
-        normal *= ray_norm
-        cosine = np.abs(scaled, out=scaled)
-        cosine /= np.maximum(normal, 1e-300, out=normal)
-        return np.clip(cosine, 0.0, 1.0, out=cosine)
+        z = _float64(depth)
+        return _incidence_cosine(z, intrinsics.fx, intrinsics.fy, *_ray_terms(intrinsics, z.shape))
 
     def hole_probability(self, depth: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
         """(H, W) probability in [0, 1] that each pixel is a hole (all causes but noise; see `apply`)."""
-        depth = np.asarray(depth)
-        z = depth.astype(np.float64, copy=False)
-        # The differences between neighbours, shared by the edges (of a float64 depth) and the incidence.
-        steps = [np.diff(z, axis=axis) for axis in (0, 1)]
-        edges = self._edges(depth, steps) if depth.dtype == np.float64 else self.edges(depth)
-        # The angle (an arccos) only where the ramp can be above 0: the pixels seen at more than its start.
-        cosine = self._incidence_cosine(z, intrinsics, steps)
-        steep = cosine < np.cos(np.deg2rad(self.grazing_start_deg))
-        ramp = (np.rad2deg(np.arccos(cosine[steep])) - self.grazing_start_deg) / (
-            self.grazing_end_deg - self.grazing_start_deg
+        z = _float64(depth)
+        return _hole_probability(
+            z,
+            intrinsics.fx,
+            intrinsics.fy,
+            *_ray_terms(intrinsics, z.shape),
+            intrinsics.fx * self.baseline,
+            self.edge_jump,
+            min(1.0, self.edge_band_px * intrinsics.fx / self.native_focal_px),
+            np.cos(np.deg2rad(self.grazing_start_deg)),
+            self.grazing_start_deg,
+            self.grazing_end_deg,
+            self.min_depth,
+            self.max_depth,
         )
-        grazing = np.zeros(cosine.shape)
-        grazing[steep] = np.clip(ramp, 0.0, 1.0)
-        edge_band = min(1.0, self.edge_band_px * intrinsics.fx / self.native_focal_px)
-        # 1 - (1 - grazing) (1 - edge) on the pixels with either; exactly 0 on the others.
-        either = steep | edges
-        edge = np.where(edges[either], edge_band, 0.0)
-        probability = np.zeros(cosine.shape)
-        probability[either] = 1.0 - (1.0 - grazing[either]) * (1.0 - edge)
-        certain = self.occluded(depth, intrinsics) | (depth < self.min_depth) | (depth > self.max_depth)
-        probability[certain] = 1.0
-        return probability
 
     def apply(self, depth: np.ndarray, intrinsics: Intrinsics, rng: np.random.Generator) -> np.ndarray:
         """A noisy copy of the exact depth image (H, W) [m] along the optical axis: float32, holes are 0.
 
         Draws, in this order: one uniform per pixel (holes), one normal per pixel (depth error).
         """
-        depth = np.asarray(depth, dtype=np.float64)
-        hole = rng.random(depth.shape) < self.hole_probability(depth, intrinsics)
-        noisy = self.sigma(depth)
-        noisy *= rng.standard_normal(depth.shape)
-        noisy += depth
-        noisy /= self.depth_unit
-        np.rint(noisy, out=noisy)
-        noisy *= self.depth_unit
-        hole |= noisy <= 0.0
-        noisy[hole] = 0.0
-        return noisy.astype(np.float32)
+        depth = _float64(depth)
+        uniform = rng.random(depth.shape)
+        probability = self.hole_probability(depth, intrinsics)
+        normal = rng.standard_normal(depth.shape)
+        return _noisy(
+            depth,
+            uniform,
+            probability,
+            normal,
+            self.subpixel / (self.native_focal_px * self.baseline),
+            self.depth_unit,
+        )
+
+
+def _float64(depth: np.ndarray) -> np.ndarray:
+    """A depth image (H, W) as the compiled kernels take it: C-contiguous float64 (no copy if it is one)."""
+    return np.ascontiguousarray(depth, dtype=np.float64)
+
+
+# The per-pixel kernels (numba, compiled once per machine and cached on disk): the arithmetic of the numpy
+# version it replaced, pixel by pixel, without its temporaries.
+
+
+@numba.njit(cache=True)
+def _occluded(depth, focal_baseline):
+    """`StereoDepthNoise.occluded` of a float64 depth (H, W), f B [px m] given: pixel u (disparity
+    d = f B / z) lands at u - d in the right image, and is occluded when a pixel right of it lands at or left
+    of that (a running minimum along the row from the right) or left of the image (-0.5)."""
+    height, width = depth.shape
+    occluded = np.empty((height, width), dtype=np.bool_)
+    for v in range(height):
+        right_of = np.inf  # smallest right-image column of the pixels strictly right of u
+        for u in range(width - 1, -1, -1):
+            column = u - focal_baseline / max(depth[v, u], 1e-6)
+            occluded[v, u] = right_of <= column or column < -0.5
+            right_of = min(right_of, column)
+    return occluded
+
+
+@numba.njit(cache=True)
+def _edges(depth, edge_jump):
+    """`StereoDepthNoise.edges` of a float64 depth (H, W): both pixels of every 4-neighbour pair whose depths
+    differ by more than `edge_jump` of the smaller."""
+    height, width = depth.shape
+    edge = np.zeros((height, width), dtype=np.bool_)
+    for v in range(height):
+        for u in range(width):
+            z = depth[v, u]
+            if v + 1 < height:
+                below = depth[v + 1, u]
+                if abs(below - z) > edge_jump * min(z, below):
+                    edge[v, u] = edge[v + 1, u] = True
+            if u + 1 < width:
+                right = depth[v, u + 1]
+                if abs(right - z) > edge_jump * min(z, right):
+                    edge[v, u] = edge[v, u + 1] = True
+    return edge
+
+
+@numba.njit(cache=True)
+def _one_sided(before, after):
+    """The derivative from the differences to a pixel's two neighbours along an axis (z - z_prev, z_next - z):
+    the smaller step, the backward one on a tie."""
+    return after if abs(after) <= abs(before) else before
+
+
+@numba.njit(cache=True)
+def _incidence_cosine(z, fx, fy, a, b, ray_norm):
+    """`StereoDepthNoise.incidence_cosine` of a float64 depth (H, W): a (W,), b (H, 1) and the rays' norm
+    (H, W) from `_ray_terms`. One-sided differences (`_one_sided`); the image border uses its inner neighbour."""
+    height, width = z.shape
+    cosine = np.empty((height, width))
+    focal2 = fx * fy
+    for v in range(height):
+        for u in range(width):
+            if v == 0:
+                z_v = z[1, u] - z[0, u]
+            elif v == height - 1:
+                z_v = z[v, u] - z[v - 1, u]
+            else:
+                z_v = _one_sided(z[v, u] - z[v - 1, u], z[v + 1, u] - z[v, u])
+            if u == 0:
+                z_u = z[v, 1] - z[v, 0]
+            elif u == width - 1:
+                z_u = z[v, u] - z[v, u - 1]
+            else:
+                z_u = _one_sided(z[v, u] - z[v, u - 1], z[v, u + 1] - z[v, u])
+            scaled = z[v, u] / focal2
+            # |normal|^2 = nx^2 + ny^2 + nz^2, nx = -z_u / fy and ny = -z_v / fx.
+            nz = a[u] * z_u / fy + b[v, 0] * z_v / fx + scaled
+            nx, ny = z_u / fy, z_v / fx
+            normal = np.sqrt(nx * nx + ny * ny + nz * nz) * ray_norm[v, u]
+            cosine[v, u] = min(max(abs(scaled) / max(normal, 1e-300), 0.0), 1.0)
+    return cosine
+
+
+@numba.njit(cache=True)
+def _hole_probability(
+    z,
+    fx,
+    fy,
+    a,
+    b,
+    ray_norm,
+    focal_baseline,
+    edge_jump,
+    edge_band,
+    steep_below,
+    start_deg,
+    end_deg,
+    low,
+    high,
+):
+    """`StereoDepthNoise.hole_probability` of a float64 depth (H, W): 1 where occluded or out of
+    [low, high]; else 1 - (1 - grazing) (1 - edge), grazing the incidence's ramp from `start_deg` to `end_deg`
+    (where its cosine is below `steep_below`) and edge `edge_band` at a depth edge."""
+    probability = _incidence_cosine(z, fx, fy, a, b, ray_norm)  # overwritten pixel by pixel
+    edges = _edges(z, edge_jump)
+    occluded = _occluded(z, focal_baseline)
+    height, width = z.shape
+    for v in range(height):
+        for u in range(width):
+            depth = z[v, u]
+            if occluded[v, u] or depth < low or depth > high:
+                probability[v, u] = 1.0
+                continue
+            cosine = probability[v, u]
+            grazing = 0.0
+            if cosine < steep_below:
+                ramp = (np.rad2deg(np.arccos(cosine)) - start_deg) / (end_deg - start_deg)
+                grazing = min(max(ramp, 0.0), 1.0)
+            if cosine < steep_below or edges[v, u]:
+                probability[v, u] = 1.0 - (1.0 - grazing) * (1.0 - (edge_band if edges[v, u] else 0.0))
+            else:
+                probability[v, u] = 0.0
+    return probability
+
+
+@numba.njit(cache=True)
+def _noisy(depth, uniform, probability, normal, sigma_per_z2, unit):
+    """`StereoDepthNoise.apply`'s image from its draws: z + sigma(z) * normal rounded to `unit`, 0 where
+    uniform < probability or the noisy depth is not above 0; float32."""
+    height, width = depth.shape
+    noisy = np.empty((height, width), dtype=np.float32)
+    for v in range(height):
+        for u in range(width):
+            z = depth[v, u]
+            value = np.rint((z * z * sigma_per_z2 * normal[v, u] + z) / unit) * unit
+            hole = uniform[v, u] < probability[v, u] or value <= 0.0
+            noisy[v, u] = 0.0 if hole else value
+    return noisy
 
 
 @functools.lru_cache(maxsize=8)
@@ -203,21 +291,6 @@ def _ray_terms(intrinsics: Intrinsics, shape: tuple[int, int]) -> tuple[np.ndarr
     for array in (a, b, ray_norm):
         array.flags.writeable = False
     return a, b, ray_norm
-
-
-def _one_sided_gradient(step: np.ndarray, axis: int) -> np.ndarray:
-    """Derivative of an image (H, W) along `axis` (0 rows, 1 columns), from its differences `step` along it
-    (`np.diff`), by the one-sided difference whose step is smaller (the image border uses its inner
-    neighbour); a new array."""
-    shape = list(step.shape)
-    shape[axis] += 1
-    gradient = np.empty(shape)
-    out, diff = np.moveaxis(gradient, axis, 0), np.moveaxis(step, axis, 0)  # views along the axis
-    out[0], out[-1] = diff[0], diff[-1]
-    np.copyto(out[1:-1], diff[:-1])  # backward, then forward where its step is no larger
-    magnitude = np.abs(diff)
-    np.copyto(out[1:-1], diff[1:], where=magnitude[1:] <= magnitude[:-1])
-    return gradient
 
 
 REALSENSE_D435 = StereoDepthNoise(

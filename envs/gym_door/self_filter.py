@@ -12,8 +12,8 @@ camera does not have.
 - Boxes, spheres, capsules and cylinders by their exact distance formulas.
 - A point is the robot's when its distance outside a geom (for meshes: the largest plane violation) is at most
   `margin`. Each geom's inflated bounding sphere, then its inflated bounding box in its own frame, preselect
-  the points it tests, vectorised over all (point, geom) pairs; the exact tests take one matrix product per
-  mesh and one vectorised formula per primitive type.
+  the points it tests; a compiled loop (numba) over the points and geoms stops at the first geom that claims a
+  point (a third of the vectorised numpy's cost, whose many small calls dominated).
 
 The gripper's linkage (driver, coupler, spring link, follower on each side) follows its opening: the joint
 positions are the arm's joints [rad] and the pad distance [m] (as `agent_pos[9]`), and a table of the linkage's
@@ -25,13 +25,13 @@ at the same pad distance); the margin covers that difference at the door's handl
 import functools
 
 import mujoco
+import numba
 import numpy as np
 from scipy.spatial import ConvexHull
 
 from gym_door import constants as c
 from gym_door.privileged import gripper_width
 from gym_door.robots import get_robot
-from gym_door.sensing import in_box
 
 DEFAULT_MARGIN = 0.02  # [m] about 3 sigma of the D435 model's depth error at the door (1.3 m)
 HULL_MERGE = 0.001  # [m] qhull's facet pre-merge (C-) tolerance for the mesh hulls
@@ -135,12 +135,14 @@ class SelfFilter:
             for i, g in enumerate(geoms)
             if self._types[i] == mujoco.mjtGeom.mjGEOM_MESH
         }
-        # The exact tests: one matrix product per mesh (its own planes), one vectorised formula per primitive
-        # type over all its geoms' pairs at once (`_distance_outside`).
-        self._meshes = [i for i in range(len(geoms)) if self._types[i] == mujoco.mjtGeom.mjGEOM_MESH]
-        self._primitive_kinds = sorted({int(t) for t in self._types} - {int(mujoco.mjtGeom.mjGEOM_MESH)})
-        # The bounding boxes' corners as rows (3, G), for the per-pair test on contiguous rows (`contains`).
-        self._box_low_rows, self._box_high_rows = (np.ascontiguousarray(self._box[:, k].T) for k in (0, 1))
+        # All the meshes' planes as rows [n, -h] (P, 4), geom i's from row `_plane_start[i]` to `[i + 1]`
+        # (none for a primitive), for the compiled test (`_contains`).
+        counts = [len(self._planes[i][1]) if i in self._planes else 0 for i in range(len(geoms))]
+        self._plane_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self._plane_rows = np.concatenate(
+            [np.zeros((0, 4))]
+            + [np.column_stack([self._planes[i][0].T, self._planes[i][1]]) for i in sorted(self._planes)]
+        )
         self._set_pose(np.zeros((len(geoms), 3)), np.tile(np.eye(3), (len(geoms), 1, 1)))
 
     @property
@@ -170,75 +172,81 @@ class SelfFilter:
         self._set_pose(self.data.geom_xpos[self.geoms], self.data.geom_xmat[self.geoms].reshape(-1, 3, 3))
 
     def _set_pose(self, pos: np.ndarray, rot: np.ndarray) -> None:
-        """The geoms' positions (G, 3) and rotations (G, 3, 3), copied, and as rows: positions (3, G) and the
-        rotations' entries (9, G) row by row (`contains` gathers them per pair)."""
+        """The geoms' positions (G, 3) and rotations (G, 3, 3), copied."""
         self._pos, self._rot = pos.copy(), rot.copy()
-        self._pos_rows = np.ascontiguousarray(self._pos.T)
-        self._rot_rows = np.ascontiguousarray(self._rot.reshape(-1, 9).T)
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: which points (N, 3) [m, base frame] are within `margin` of the placed arm's geoms."""
-        points = np.asarray(points, dtype=np.float64)
-        inside = np.zeros(len(points), dtype=bool)
-        # Preselect: the points in the box around all inflated bounding spheres, then the (geom, point) pairs
-        # within the geom's sphere (|p - c|^2 expanded, so all the distances are one matrix product).
+        points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        # The box around all inflated bounding spheres preselects the points (`_contains`).
         low = (self._pos - self._radius[:, None]).min(axis=0)
         high = (self._pos + self._radius[:, None]).max(axis=0)
-        candidates = np.flatnonzero(in_box(points, low, high))
-        near = points[candidates]
-        squared = _norm2(near)[:, None] - 2.0 * near @ self._pos.T + _norm2(self._pos)[None]
-        # The pairs sorted by geom: the nonzero entries of the transposed test, made contiguous first (half the
-        # cost of `np.nonzero` on the transposed view).
-        geom, point = np.divmod(
-            np.flatnonzero(np.ascontiguousarray((squared <= np.square(self._radius)[None]).T)), len(near)
+        return _contains(
+            points,
+            low,
+            high,
+            self._pos,
+            np.square(self._radius),
+            self._rot.reshape(-1, 9),
+            self._box,
+            self._types.astype(np.int64),
+            self._size,
+            self._plane_start,
+            self._plane_rows,
+            self.margin,
         )
-        # Every pair's point in its geom's frame at once (R^T (p - c), written out: einsum is slower here), one
-        # coordinate per contiguous row, then the geom's inflated bounding box in its frame: a tighter cut than the
-        # sphere, before the planes.
-        offset = np.ascontiguousarray(near.T)[:, point]  # (3, pairs)
-        offset -= self._pos_rows[:, geom]
-        rot = self._rot_rows[:, geom]  # (9, pairs): each pair's R row by row
-        local = np.empty_like(offset)
-        for axis in range(3):
-            np.multiply(offset[0], rot[axis], out=local[axis])
-            local[axis] += offset[1] * rot[3 + axis]
-            local[axis] += offset[2] * rot[6 + axis]
-        within = (local >= self._box_low_rows[:, geom]) & (local <= self._box_high_rows[:, geom])
-        keep = np.flatnonzero(within[0] & within[1] & within[2])
-        geom, point, local = geom[keep], point[keep], np.ascontiguousarray(local[:, keep].T)
-        outside = np.empty(len(geom))
-        bounds = np.searchsorted(geom, np.arange(len(self.geoms) + 1)).tolist()
-        # Meshes: the largest plane violation (at most the distance); each geom's pairs are one run of the pairs.
-        # The maximum over the planes as rows (a contiguous (F, n) copy): faster than along the last axis.
-        for g in self._meshes:
-            if bounds[g] < bounds[g + 1]:
-                run = slice(bounds[g], bounds[g + 1])
-                normals, offsets = self._planes[g]  # (3, F) and (F,)
-                outside[run] = np.ascontiguousarray((local[run] @ normals + offsets).T).max(axis=0)
-        kinds = self._types[geom]
-        for kind in self._primitive_kinds:
-            pairs = np.flatnonzero(kinds == kind)
-            if len(pairs):
-                outside[pairs] = _distance_outside(kind, local[pairs], self._size[geom[pairs]])
-        inside[candidates[point[outside <= self.margin]]] = True
-        return inside
 
 
-def _distance_outside(kind: int, local: np.ndarray, size: np.ndarray) -> np.ndarray:
-    """Distance [m] of points (n, 3) in their primitive geom's frame outside it (<= 0 inside), each point with
-    its geom's MuJoCo size (n, 3); all the geoms of type `kind` (box, sphere, capsule, cylinder) at once."""
-    if kind == mujoco.mjtGeom.mjGEOM_BOX:
-        return np.sqrt(_norm2(np.maximum(np.abs(local) - size, 0.0)))
-    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-        return np.sqrt(_norm2(local)) - size[:, 0]
-    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        axial = np.clip(local[:, 2], -size[:, 1], size[:, 1])
-        return np.hypot(np.hypot(local[:, 0], local[:, 1]), local[:, 2] - axial) - size[:, 0]
-    radial = np.hypot(local[:, 0], local[:, 1]) - size[:, 0]  # cylinder
-    axial = np.abs(local[:, 2]) - size[:, 1]
-    return np.where((radial > 0) & (axial > 0), np.hypot(radial, axial), np.maximum(radial, axial))
+_BOX, _SPHERE, _CAPSULE = (int(t) for t in _SUPPORTED[3:4] + _PRIMITIVES[:2])
+_MESH = int(mujoco.mjtGeom.mjGEOM_MESH)
 
 
-def _norm2(vectors: np.ndarray) -> np.ndarray:
-    """Squared norms (n,) of vectors (n, 3) (a reduction over the last axis is slow in numpy)."""
-    return np.einsum("ij,ij->i", vectors, vectors)
+@numba.njit(cache=True)
+def _contains(points, low, high, pos, radius2, rot, box, kinds, size, plane_start, planes, margin):
+    """`SelfFilter.contains`, compiled: point by point, the geoms whose inflated bounding sphere, then inflated
+    bounding box (in the geom's frame, p_local = R^T (p - c)) hold it, until one is at most `margin` outside
+    (`_distance_outside`; meshes: the largest violation of their planes, rows [n, -h] from `plane_start`)."""
+    inside = np.zeros(len(points), dtype=np.bool_)
+    for i in range(len(points)):
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        if x < low[0] or x > high[0] or y < low[1] or y > high[1] or z < low[2] or z > high[2]:
+            continue
+        for g in range(len(pos)):
+            dx, dy, dz = x - pos[g, 0], y - pos[g, 1], z - pos[g, 2]
+            if dx * dx + dy * dy + dz * dz > radius2[g]:
+                continue
+            r = rot[g]
+            lx = dx * r[0] + dy * r[3] + dz * r[6]
+            ly = dx * r[1] + dy * r[4] + dz * r[7]
+            lz = dx * r[2] + dy * r[5] + dz * r[8]
+            b = box[g]
+            if lx < b[0, 0] or ly < b[0, 1] or lz < b[0, 2] or lx > b[1, 0] or ly > b[1, 1] or lz > b[1, 2]:
+                continue
+            if kinds[g] == _MESH:
+                outside = -np.inf
+                for f in range(plane_start[g], plane_start[g + 1]):
+                    n = planes[f]
+                    outside = max(outside, lx * n[0] + ly * n[1] + lz * n[2] + n[3])
+            else:
+                outside = _distance_outside(kinds[g], lx, ly, lz, size[g, 0], size[g, 1], size[g, 2])
+            if outside <= margin:
+                inside[i] = True
+                break
+    return inside
+
+
+@numba.njit(cache=True)
+def _distance_outside(kind, x, y, z, sx, sy, sz):
+    """Distance [m] of a point (x, y, z) in its primitive geom's frame outside it (<= 0 inside), the geom of
+    type `kind` (box, sphere, capsule, cylinder) with MuJoCo size (sx, sy, sz)."""
+    if kind == _BOX:
+        qx, qy, qz = max(abs(x) - sx, 0.0), max(abs(y) - sy, 0.0), max(abs(z) - sz, 0.0)
+        return np.sqrt(qx * qx + qy * qy + qz * qz)
+    if kind == _SPHERE:
+        return np.sqrt(x * x + y * y + z * z) - sx
+    if kind == _CAPSULE:
+        axial = min(max(z, -sy), sy)
+        return np.hypot(np.hypot(x, y), z - axial) - sx
+    radial = np.hypot(x, y) - sx  # cylinder
+    axial = abs(z) - sy
+    return np.hypot(radial, axial) if radial > 0 and axial > 0 else max(radial, axial)

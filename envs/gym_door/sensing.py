@@ -1,4 +1,4 @@
-"""From a depth image to the observation's point clouds and the contact label (pure numpy).
+"""From a depth image to the observation's point clouds and the contact label (numpy; one numba kernel).
 
 One implementation for the simulator and a real camera: the env deprojects its rendered depth with
 `deproject` (a MuJoCo camera's intrinsics from `mujoco_intrinsics`), and `cloud_source="crop"` makes the
@@ -11,6 +11,7 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import fpsample
+import numba
 import numpy as np
 
 from gym_door.constants import DEPTH_ENCODING_MAX
@@ -41,10 +42,9 @@ BEHIND_FACE_DEPTH = 0.04
 # door's cloud (a handle bar stands 8 cm out on its posts, the gripper hides parts of it), narrower than the
 # base's distance.
 ISOLATED_RADIUS = 0.10
-_ISOLATED_CHUNK = 256  # points alone in their cube compared with the cloud at a time (`isolated_points`)
 # `isolated_points` counts the points per cube on a dense grid of the cloud's extent when it has at most this
-# many cubes per point plus this many (a door cloud spans ~1,000, the crop box ~13,000), else with `np.unique`
-# (a sort) on the occupied cubes only.
+# many cubes per point plus this many (a door cloud spans ~1,000, the crop box ~13,000), else by sorting the
+# occupied cubes' keys.
 _ISOLATED_GRID_CELLS_PER_POINT = 16
 _ISOLATED_GRID_CELLS = 65536
 
@@ -177,34 +177,58 @@ def isolated_points(points: np.ndarray, radius: float) -> np.ndarray:
     A surface seen by a camera gives points about a pixel apart; a depth sample alone in a ball that wide is a
     stray one (a noise tail past a margin), not an object. Two points in one cube of side radius / 2 are closer
     than the radius (at most 0.87 of it), so only the points alone in their cube are compared with the others:
-    a handful per frame, where a k-d tree over all of them cost ~1.5 ms a step. The points per cube are counted
-    on a grid of the cloud's extent (`np.bincount`; a sort cost twice as much).
+    a handful per frame, where a k-d tree over all of them cost ~1.5 ms a step (`_isolated`, compiled).
     """
-    points = np.asarray(points, dtype=np.float64)
-    isolated = np.zeros(len(points), dtype=bool)
-    if len(points) < 2:
+    points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    return _isolated(points, float(radius), _ISOLATED_GRID_CELLS_PER_POINT, _ISOLATED_GRID_CELLS)
+
+
+@numba.njit(cache=True)
+def _isolated(points, radius, grid_cells_per_point, grid_cells):
+    """`isolated_points`: the points per cube of side radius / 2 counted on a dense grid of the cloud's extent
+    when it has at most `grid_cells_per_point` cubes per point plus `grid_cells`, else by sorting the cubes'
+    keys; each point alone in its cube compared with every other point until one is closer than `radius`."""
+    count = len(points)
+    isolated = np.zeros(count, dtype=np.bool_)
+    if count < 2:
         return isolated
-    columns = points.T.copy()  # one axis at a time: a reduction over a last axis of 3 is ~20x slower here
-    cells = [np.floor(axis / (0.5 * radius)).astype(np.int64) for axis in columns]
-    for axis in cells:
-        axis -= axis.min()
-    span = [int(axis.max()) + 1 for axis in cells]
-    keys = cells[0] * span[1]
-    keys += cells[1]
-    keys *= span[2]
-    keys += cells[2]
-    if span[0] * span[1] * span[2] <= _ISOLATED_GRID_CELLS_PER_POINT * len(points) + _ISOLATED_GRID_CELLS:
-        alone = np.flatnonzero(np.bincount(keys)[keys] == 1)  # a count per cell of the grid: no sort
-    else:  # points spread far (a real camera's whole frame): count the occupied cells only
-        _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
-        alone = np.flatnonzero(counts[inverse] == 1)
-    for start in range(0, len(alone), _ISOLATED_CHUNK):
-        rows = alone[start : start + _ISOLATED_CHUNK]
-        squared = np.zeros((len(rows), len(points)))
-        for axis in columns:
-            squared += np.square(axis[rows, None] - axis[None, :])
-        squared[np.arange(len(rows)), rows] = np.inf  # not its own neighbour
-        isolated[rows] = squared.min(axis=1) >= radius**2
+    cells = np.floor(points / (0.5 * radius)).astype(np.int64)
+    span = np.empty(3, dtype=np.int64)
+    for axis in range(3):
+        low = cells[:, axis].min()
+        cells[:, axis] -= low
+        span[axis] = cells[:, axis].max() + 1
+    keys = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
+    alone = np.zeros(count, dtype=np.bool_)
+    if span[0] * span[1] * span[2] <= grid_cells_per_point * count + grid_cells:
+        per_cell = np.zeros(span[0] * span[1] * span[2], dtype=np.int64)
+        for key in keys:
+            per_cell[key] += 1
+        for i in range(count):
+            alone[i] = per_cell[keys[i]] == 1
+    else:  # points spread far (a real camera's whole frame): sort the occupied cubes' keys
+        order = np.argsort(keys)
+        start = 0
+        while start < count:
+            end = start + 1
+            while end < count and keys[order[end]] == keys[order[start]]:
+                end += 1
+            if end == start + 1:
+                alone[order[start]] = True
+            start = end
+    limit = radius**2
+    for i in np.flatnonzero(alone):
+        isolated[i] = True
+        for j in range(count):
+            if j != i:
+                dx, dy, dz = (
+                    points[i, 0] - points[j, 0],
+                    points[i, 1] - points[j, 1],
+                    points[i, 2] - points[j, 2],
+                )
+                if dx * dx + dy * dy + dz * dz < limit:
+                    isolated[i] = False
+                    break
     return isolated
 
 

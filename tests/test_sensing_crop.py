@@ -244,16 +244,11 @@ def test_isolated_points_are_the_points_alone_in_their_radius():
     assert sensing.isolated_points(stray[2:], 0.05).all()
 
 
-@pytest.mark.parametrize("grid_cells", [None, 0, 10**9])
-def test_isolated_points_equal_the_all_pairs_rule(grid_cells, monkeypatch):
-    """The cube shortcut gives what comparing every pair gives, on clouds dense, sparse and in between, with the
-    cubes counted on a grid or by a sort (forced by the grid's size limit)."""
-    if grid_cells is not None:
-        monkeypatch.setattr(sensing, "_ISOLATED_GRID_CELLS", grid_cells)
-        monkeypatch.setattr(sensing, "_ISOLATED_GRID_CELLS_PER_POINT", 0 if grid_cells == 0 else 10**6)
+def test_isolated_points_equal_the_all_pairs_rule():
+    """The cube shortcut gives what comparing every pair gives, on clouds dense, sparse and in between."""
     rng = np.random.default_rng(0)
     for _ in range(200):
-        points = rng.normal(size=(int(rng.integers(2, 300)), 3)) * rng.choice([0.05, 0.3, 1.0])
+        points = rng.normal(size=(int(rng.integers(2, 300)), 3)) * rng.choice([0.05, 0.3, 1.0, 100.0])
         radius = float(rng.choice([0.02, 0.1, 0.3]))
         squared = np.square(points[:, None] - points[None]).sum(-1)
         np.fill_diagonal(squared, np.inf)

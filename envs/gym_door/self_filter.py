@@ -197,8 +197,16 @@ class SelfFilter:
         )
 
 
-_BOX, _SPHERE, _CAPSULE = (int(t) for t in _SUPPORTED[3:4] + _PRIMITIVES[:2])
-_MESH = int(mujoco.mjtGeom.mjGEOM_MESH)
+# The geom types as plain ints (compile-time constants of the kernels).
+_BOX, _SPHERE, _CAPSULE, _MESH = (
+    int(t)
+    for t in (
+        mujoco.mjtGeom.mjGEOM_BOX,
+        mujoco.mjtGeom.mjGEOM_SPHERE,
+        mujoco.mjtGeom.mjGEOM_CAPSULE,
+        mujoco.mjtGeom.mjGEOM_MESH,
+    )
+)
 
 
 @numba.njit(cache=True)

@@ -42,11 +42,6 @@ BEHIND_FACE_DEPTH = 0.04
 # door's cloud (a handle bar stands 8 cm out on its posts, the gripper hides parts of it), narrower than the
 # base's distance.
 ISOLATED_RADIUS = 0.10
-# `isolated_points` counts the points per cube on a dense grid of the cloud's extent when it has at most this
-# many cubes per point plus this many (a door cloud spans ~1,000, the crop box ~13,000), else by sorting the
-# occupied cubes' keys.
-_ISOLATED_GRID_CELLS_PER_POINT = 16
-_ISOLATED_GRID_CELLS = 65536
 
 
 CLOUD_SOURCES = ("mask", "crop")  # the `cloud_source` knob: the renderer's segmentation, or as a real robot
@@ -180,44 +175,39 @@ def isolated_points(points: np.ndarray, radius: float) -> np.ndarray:
     a handful per frame, where a k-d tree over all of them cost ~1.5 ms a step (`_isolated`, compiled).
     """
     points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-    return _isolated(points, float(radius), _ISOLATED_GRID_CELLS_PER_POINT, _ISOLATED_GRID_CELLS)
+    return _isolated(points, float(radius))
 
 
 @numba.njit(cache=True)
-def _isolated(points, radius, grid_cells_per_point, grid_cells):
-    """`isolated_points`: the points per cube of side radius / 2 counted on a dense grid of the cloud's extent
-    when it has at most `grid_cells_per_point` cubes per point plus `grid_cells`, else by sorting the cubes'
-    keys; each point alone in its cube compared with every other point until one is closer than `radius`."""
+def _isolated(points, radius):
+    """`isolated_points`: the points per cube of side radius / 2 counted in a hash table of the occupied cubes
+    (open addressing, at least twice as many slots as points), then each point alone in its cube compared with
+    every other point until one is closer than `radius`."""
     count = len(points)
     isolated = np.zeros(count, dtype=np.bool_)
     if count < 2:
         return isolated
-    cells = np.floor(points / (0.5 * radius)).astype(np.int64)
-    span = np.empty(3, dtype=np.int64)
-    for axis in range(3):
-        low = cells[:, axis].min()
-        cells[:, axis] -= low
-        span[axis] = cells[:, axis].max() + 1
-    keys = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
-    alone = np.zeros(count, dtype=np.bool_)
-    if span[0] * span[1] * span[2] <= grid_cells_per_point * count + grid_cells:
-        per_cell = np.zeros(span[0] * span[1] * span[2], dtype=np.int64)
-        for key in keys:
-            per_cell[key] += 1
-        for i in range(count):
-            alone[i] = per_cell[keys[i]] == 1
-    else:  # points spread far (a real camera's whole frame): sort the occupied cubes' keys
-        order = np.argsort(keys)
-        start = 0
-        while start < count:
-            end = start + 1
-            while end < count and keys[order[end]] == keys[order[start]]:
-                end += 1
-            if end == start + 1:
-                alone[order[start]] = True
-            start = end
+    slots = 2
+    while slots < 2 * count:
+        slots *= 2
+    cube = np.empty((slots, 3), dtype=np.int64)  # the cube in each used slot
+    per_slot = np.zeros(slots, dtype=np.int64)  # its points
+    slot_of = np.empty(count, dtype=np.int64)
+    side = 0.5 * radius
+    for i in range(count):
+        x = np.int64(np.floor(points[i, 0] / side))
+        y = np.int64(np.floor(points[i, 1] / side))
+        z = np.int64(np.floor(points[i, 2] / side))
+        slot = ((x * 73856093) ^ (y * 19349663) ^ (z * 83492791)) & (slots - 1)
+        while per_slot[slot] > 0 and not (cube[slot, 0] == x and cube[slot, 1] == y and cube[slot, 2] == z):
+            slot = (slot + 1) & (slots - 1)
+        cube[slot, 0], cube[slot, 1], cube[slot, 2] = x, y, z
+        per_slot[slot] += 1
+        slot_of[i] = slot
     limit = radius**2
-    for i in np.flatnonzero(alone):
+    for i in range(count):
+        if per_slot[slot_of[i]] != 1:
+            continue
         isolated[i] = True
         for j in range(count):
             if j != i:

@@ -13,7 +13,7 @@ camera does not have.
 - A point is the robot's when its distance outside a geom (for meshes: the largest plane violation) is at most
   `margin`. Each geom's inflated bounding sphere, then its inflated bounding box in its own frame, preselect
   the points it tests; a compiled loop (numba) over the points and geoms stops at the first geom that claims a
-  point (a third of the vectorised numpy's cost, whose many small calls dominated).
+  point (a fifth of the cost of the vectorised numpy it replaced, whose many small calls dominated).
 
 The gripper's linkage (driver, coupler, spring link, follower on each side) follows its opening: the joint
 positions are the arm's joints [rad] and the pad distance [m] (as `agent_pos[9]`), and a table of the linkage's
@@ -124,6 +124,7 @@ class SelfFilter:
         self._types = self.model.geom_type[self.geoms]
         self._size = self.model.geom_size[self.geoms]
         self._radius = self.model.geom_rbound[self.geoms] + self.margin
+        self._kinds = self._types.astype(np.int64)  # as the compiled test takes them (`_contains`)
         # (G, 2, 3): low and high corners of each geom's bounding box in its frame, inflated by the margin.
         aabb = self.model.geom_aabb[self.geoms]
         self._box = np.stack(
@@ -189,7 +190,7 @@ class SelfFilter:
             np.square(self._radius),
             self._rot.reshape(-1, 9),
             self._box,
-            self._types.astype(np.int64),
+            self._kinds,
             self._size,
             self._plane_start,
             self._plane_rows,

@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 import torch
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from lerobot.processor import ProcessorStepRegistry
 from scipy.spatial import cKDTree
@@ -452,6 +452,10 @@ def rotation_about_z(angle: float) -> np.ndarray:
     yaw=st.floats(-np.pi, np.pi),
     offset=st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.just(0.0)),
 )
+# Panels opened 8-18 deg whose face lay 2-2.5 deg off the search's directions when they were 5 deg apart: the
+# frame's posts won the search, and the frame was kept.
+@example(seed=0, angle_deg=13.5, yaw=1.5, offset=(0.0, 0.0, 0.0))
+@example(seed=25726, angle_deg=8.79, yaw=-1.727, offset=(0.708, -0.855, 0.0))
 def test_behind_face_cut_keeps_the_door_and_drops_the_frame_behind_it(seed, angle_deg, yaw, offset):
     """With the camera in front of the door (on the handle's side), the cut keeps every point of the panel and
     the handle and drops every frame point more than the depth behind the face; from behind, it drops the
@@ -501,8 +505,9 @@ def test_face_search_counts_only_rows_that_can_win_and_picks_the_same_row(seed, 
     """`_densest_row` (the pruned search of `face_normal`) is `np.argmax` of every row's densest-window count,
     and `_densest_start` that of one row's window counts, ties included: values on a grid of the slab width (or half, a quarter of it) tie windows at their ends."""
     rng = np.random.default_rng(seed)
-    values = rng.uniform(-1.0, 1.0, (panel_face.FACE_DIRECTIONS, size)) * rng.uniform(0.01, 1.0, (36, 1))
-    values[: rng.integers(0, 36)] += rng.normal(0.0, 0.003, (1, size))  # a few dense rows
+    rows = panel_face.FACE_DIRECTIONS
+    values = rng.uniform(-1.0, 1.0, (rows, size)) * rng.uniform(0.01, 1.0, (rows, 1))
+    values[: rng.integers(0, rows)] += rng.normal(0.0, 0.003, (1, size))  # a few dense rows
     if grid is not None:
         values = np.round(values / grid) * grid + 2.0
     ordered = np.sort(values, axis=1)

@@ -27,8 +27,11 @@ FACE_CUT_FIT_STRIDE = 4
 # which a seen free edge adds behind the face), shorter than a bar sticks out (8-10 cm). With no tail this
 # long the handle is out of view and cannot sign the normal.
 MIN_HANDLE_TAIL = 0.05
-# The search for the largest face (`face_normal`): directions 5 deg apart, on a quarter of the points.
-FACE_DIRECTIONS = 36
+# The search for the largest face (`face_normal`): directions 2.5 deg apart, on a quarter of the points. A face
+# at most 1.25 deg off its nearest direction spans 1.2 cm across it at the widest panel (0.55 m), so nearly all of
+# it counts in one slab; at 5 deg apart a face up to 2.5 deg off counted only half, and the door frame beside a
+# panel opened 8-18 deg (frame posts plus the panel's hinge end in one slab) could win the search.
+FACE_DIRECTIONS = 72
 FACE_SEARCH_STRIDE = 4
 _SEARCH_ANGLES = np.linspace(0.0, np.pi, FACE_DIRECTIONS, endpoint=False)
 _SEARCH_DIRECTIONS = np.column_stack([np.cos(_SEARCH_ANGLES), np.sin(_SEARCH_ANGLES)])

@@ -227,6 +227,51 @@ def test_contact_label_is_fixed_when_the_object_starts_to_move():
     env.close()
 
 
+def _handle_pull_episode(env: MetaworldPointcloudEnv, policy, seed: int) -> tuple[bool, int, int]:
+    """(success, steps, downward hand steps > 3 mm after the lever first rose 5 mm) of one episode."""
+    env.reset(seed=seed)
+    hand_z, joint = [env.hand_position()[2]], [env.object_joint()]
+    for _ in range(300):
+        *_, terminated, _, info = env.step(env.metaworld_target(policy.get_action(env.raw_observation)))
+        hand_z.append(env.hand_position()[2])
+        joint.append(env.object_joint())
+        if terminated:
+            break
+    risen = np.flatnonzero(np.array(joint) - joint[0] >= 0.005)
+    after_lift = np.diff(hand_z)[risen[0] :] if len(risen) else np.zeros(0)
+    return bool(info["is_success"]), len(hand_z) - 1, int((after_lift < -0.003).sum())
+
+
+@pytest.mark.parametrize("placement", ["train", "standard"])
+def test_smooth_handle_pull_expert_lifts_in_one_motion(placement):
+    """Issue 38: MetaWorld's handle-pull expert ratchets (its hand slips up the grip, drops and lifts again);
+    ours, through the 10-D actions, lifts the lever without descending again, in fewer steps. `train`: the
+    recorder's training placement and varied hand starts; `standard`: MetaWorld's own draw and hand start."""
+    from lerobot_objectcentric.metaworld.experts import SmoothHandlePullV3Policy
+
+    cfg = MetaworldPointcloudEnvConfig(task="handle-pull-v3", obs_type="state")
+    if placement == "train":
+        mw_record.apply_record_defaults(cfg)
+    env = cfg.make_env(terminate_on_success=True)
+    for seed in (1, 38):
+        success, steps, drops = _handle_pull_episode(env, SmoothHandlePullV3Policy(), seed)
+        assert success and steps <= 100 and drops == 0, (seed, success, steps, drops)
+        mw_success, mw_steps, mw_drops = _handle_pull_episode(env, env.expert_policy, seed)
+        assert mw_success and mw_drops >= 10 and mw_steps > steps
+    env.close()
+
+
+def test_recorder_runs_the_smooth_expert_for_handle_pull_only():
+    from lerobot_objectcentric.metaworld import experts
+
+    handle = MetaworldPointcloudEnv(task="handle-pull-v3", obs_type="state")
+    drawer = MetaworldPointcloudEnv(task="drawer-open-v3", obs_type="state")
+    assert isinstance(experts.expert_policy(handle), experts.SmoothHandlePullV3Policy)
+    assert experts.expert_policy(drawer) is drawer.expert_policy
+    handle.close()
+    drawer.close()
+
+
 def test_recorder_defaults_fill_only_the_knobs_left_unset():
     defaults = MetaworldPointcloudEnvConfig(task="window-open-v3")
     mw_record.apply_record_defaults(defaults)

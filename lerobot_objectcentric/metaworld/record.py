@@ -1,7 +1,8 @@
 """The `metaworld_pointcloud` recording backend of `lerobot-door-record`: MetaWorld's own scripted policies.
 
-The scripted policy (`metaworld.policies`, LeRobot's `TASK_POLICY_MAPPING`) reads MetaWorld's 39-D observation
-and acts in its 4-D action space; each frame records the 10-D target that the env's action mapping turns back
+The scripted policy (`metaworld.policies`, LeRobot's `TASK_POLICY_MAPPING`; for handle-pull-v3 our smooth
+subclass of it, `experts.SmoothHandlePullV3Policy`) reads MetaWorld's 39-D observation and acts in its 4-D
+action space; each frame records the 10-D target that the env's action mapping turns back
 into the same 4-D action (`env.metaworld_action_to_pose`). Recorder defaults: the object at one training
 placement (the centre of MetaWorld's range, +-2 cm / +-3 deg noise) and a varied hand start. Episodes end a few
 steps after success (`HOLD_STEPS`); only successful ones are kept.
@@ -75,15 +76,18 @@ def task(cfg: MetaworldPointcloudEnvConfig) -> str:
 
 
 def simulate_episode(env: gym.Env, seed: int) -> tuple[int, list[dict] | None]:
-    """Run the scripted policy for one episode; return its frames, or None when it failed.
+    """Run the scripted policy (`experts.expert_policy`) for one episode; return its frames, or None when it
+    failed.
 
     Contact labels: the cloud's points within `sensing.CONTACT_RADIUS` of where the gripper touched the object
     when it started to move (`env.contact`), that point carried with its body to every frame (also the frames
     before the touch). An episode that succeeds without a touch is dropped (no contact to label).
     """
+    from lerobot_objectcentric.metaworld import experts  # imports MetaWorld
+
     env = env.unwrapped
     obs, info = env.reset(seed=seed)
-    policy = env.expert_policy
+    policy = experts.expert_policy(env)
     steps, success_at = [], None
     for t in range(env._max_episode_steps):
         raw_action = policy.get_action(env.raw_observation)

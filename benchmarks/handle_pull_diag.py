@@ -5,13 +5,20 @@ Usage:
       [--override key=value ...]
   python benchmarks/handle_pull_diag.py replay DATASET_ROOT OUT.npz [--episodes 0 1 2]
   python benchmarks/handle_pull_diag.py expert OUT.npz [--expert metaworld|smooth] [--placement train|standard]
-      [--xy X Y] [--seeds 0 1 2] [--steps 500]
+      [--xy X Y] [--seeds 0 1 2] [--steps 500] [--target_noise STD] [--target_bias DX DY DZ]
+  python benchmarks/handle_pull_diag.py track DATASET_ROOT OUT.npz [--episodes 0 1 2] [--grasp_width W]
+      [--empty_width W]
 
 Logs per step: hand position, object joint, 10-D action target, p* (policy), first contact, success.
 `expert` runs a scripted expert through the env's 10-D action path, as the recorder does (`--placement train`:
 the recorder's defaults, the training placement with its noise and the varied hand starts; `standard`:
 MetaWorld's own randomisation and hand start), and prints per episode success, steps to success, the number of
 downward steps of the hand > 3 mm (the ratchet) and the largest lead of the mocap target over the hand (z).
+`--target_noise` / `--target_bias` perturb the expert's 10-D target as a learned policy's error would: MetaWorld
+adds each step's (target - hand) to its mocap target, so the perturbation accumulates there.
+`track` runs the contact tracker (`contact.tracking`) over recorded demos with a perfect per-step estimate (the
+centre of each frame's labelled points) and the recorded hand state, and prints how far the tracked p* gets from
+it: what the tracker alone costs at inference (training uses the label).
 """
 
 import argparse
@@ -24,6 +31,8 @@ import torch
 import lerobot_objectcentric  # noqa: F401
 from lerobot_objectcentric.metaworld.config import MetaworldPointcloudEnvConfig
 from lerobot_objectcentric.metaworld.record import apply_record_defaults
+
+OBS_STATE_KEY = "observation.state"
 
 
 def batched(obs: dict) -> dict:
@@ -144,18 +153,21 @@ def run_expert(args) -> dict:
         apply_record_defaults(cfg)
     env = cfg.make_env(terminate_on_success=False).unwrapped
     policy = env.expert_policy if args.expert == "metaworld" else experts.SmoothHandlePullV3Policy()
+    bias = np.zeros(10)
+    bias[:3] = args.target_bias
     logs, rows = {}, []
     for seed in args.seeds:
         obs, info = env.reset(seed=seed)
+        noise = np.random.default_rng(seed)
         mw = env._env
         rec = {"hand": [], "joint": [], "success": [], "handle": [], "mocap_lead": []}
         for _ in range(args.steps):
             rec["hand"].append(obs["agent_pos"][:3])
             rec["handle"].append(mw.data.site("handleRight").xpos.copy())
             rec["joint"].append(info["object_joint"])
-            obs, _, _, truncated, info = env.step(
-                env.metaworld_target(policy.get_action(env.raw_observation))
-            )
+            target = env.metaworld_target(policy.get_action(env.raw_observation)).astype(np.float64) + bias
+            target[:3] += noise.normal(0.0, args.target_noise, 3)
+            obs, _, _, truncated, info = env.step(target)
             rec["mocap_lead"].append(mw.data.mocap_pos[0] - env.hand_position())
             rec["success"].append(info["is_success"])
             if info["is_success"] or truncated:
@@ -188,9 +200,52 @@ def run_expert(args) -> dict:
     return logs
 
 
+def track_demos(args) -> dict:
+    import pyarrow.parquet as pq
+
+    from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
+    from lerobot_objectcentric.contact.tracking import track_contact_point
+
+    columns = [OBS_STATE_KEY, OBS_POINT_CLOUD, OBS_CONTACT_LABEL, "episode_index"]
+    table = pq.read_table(Path(args.path) / "data/chunk-000/file-000.parquet", columns=columns)
+    episode = table.column("episode_index").to_numpy()
+    logs, rows = {}, []
+    for e in args.episodes:
+        rec = {"error": [], "attached": []}
+        track = None
+        for i in np.flatnonzero(episode == e):
+            state = np.asarray(table.column(OBS_STATE_KEY)[i].as_py(), dtype=np.float32)
+            cloud = np.asarray(table.column(OBS_POINT_CLOUD)[i].as_py(), dtype=np.float32).reshape(-1, 3)
+            label = np.asarray(table.column(OBS_CONTACT_LABEL)[i].as_py()) > 0.5
+            true = cloud[label].mean(axis=0)
+            track = track_contact_point(
+                track,
+                torch.from_numpy(true[None]),
+                torch.tensor([int(label.sum())]),
+                torch.from_numpy(state[None]),
+                args.grasp_width,
+                args.attach_radius,
+                args.empty_width,
+            )
+            rec["error"].append(float(np.linalg.norm(track.point[0].numpy() - true)))
+            rec["attached"].append(bool(track.attached[0]))
+        rec = {k: np.asarray(v) for k, v in rec.items()}
+        rows.append((rec["error"].max(), rec["error"][-15:].mean(), rec["attached"].mean()))
+        logs[f"e{e}"] = rec
+    worst, late, attached = (np.array(c) for c in zip(*rows, strict=True))
+    print(
+        f"grasp_width {args.grasp_width} empty_width {args.empty_width}: |tracked p* - label| max per episode "
+        f"median {np.median(worst) * 1000:.0f} mm [{worst.min() * 1000:.0f}-{worst.max() * 1000:.0f}], mean over "
+        f"the last 15 frames median {np.median(late) * 1000:.0f} mm, attached {attached.mean() * 100:.0f}% of "
+        f"frames ({len(rows)} episodes)",
+        flush=True,
+    )
+    return logs
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
-    p.add_argument("mode", choices=["policy", "replay", "expert"])
+    p.add_argument("mode", choices=["policy", "replay", "expert", "track"])
     p.add_argument("paths", nargs="+", help="CKPT OUT / DATASET_ROOT OUT / OUT (expert)")
     p.add_argument("--expert", choices=["metaworld", "smooth"], default="smooth")
     p.add_argument("--placement", choices=["train", "standard"], default="train")
@@ -198,11 +253,22 @@ def main() -> None:
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
     p.add_argument("--episodes", type=int, nargs="+", default=[0])
     p.add_argument("--steps", type=int, default=300)
+    p.add_argument(
+        "--target_noise", type=float, default=0.0, help="expert: std [m] of noise added to the 10-D target"
+    )
+    p.add_argument(
+        "--target_bias", type=float, nargs=3, default=[0.0, 0.0, 0.0], help="expert: [m] added to the target"
+    )
     p.add_argument("--override", nargs="*", default=[])
+    p.add_argument("--grasp_width", type=float, default=0.03, help="track: tracking_grasp_width [m]")
+    p.add_argument("--empty_width", type=float, default=0.005, help="track: tracking_empty_width [m]")
+    p.add_argument("--attach_radius", type=float, default=0.06, help="track: tracking_attach_radius [m]")
     args = p.parse_args()
     *path, args.out = args.paths
     args.path = path[0] if path else None
-    logs = {"policy": rollout_policy, "replay": replay, "expert": run_expert}[args.mode](args)
+    logs = {"policy": rollout_policy, "replay": replay, "expert": run_expert, "track": track_demos}[
+        args.mode
+    ](args)
     np.savez(args.out, **{f"{k}/{f}": v for k, rec in logs.items() for f, v in rec.items()})
 
 

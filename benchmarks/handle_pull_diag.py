@@ -46,7 +46,11 @@ def rollout_policy(args) -> dict:
     from lerobot_objectcentric.benchmark.speed import load_policy_chain
 
     cfg = MetaworldPointcloudEnvConfig(
-        task="handle-pull-v3", obs_type="clouds", object_xy=args.xy, episode_length=args.steps
+        task="handle-pull-v3",
+        obs_type="clouds",
+        object_xy=args.xy,
+        episode_length=args.steps,
+        action_reference=args.action_reference,
     )
     overrides = dict(kv.split("=", 1) for kv in args.override)
     policy, to_batch, to_action = load_policy_chain(Path(args.path), cfg, overrides, "cpu")
@@ -101,7 +105,9 @@ def replay(args) -> dict:
     df = pd.read_parquet(
         root / "data/chunk-000/file-000.parquet", columns=["action", "episode_index", "episode_seed"]
     )
-    cfg = MetaworldPointcloudEnvConfig(task="handle-pull-v3", obs_type="state")
+    cfg = MetaworldPointcloudEnvConfig(
+        task="handle-pull-v3", obs_type="state", action_reference=args.action_reference
+    )
     apply_record_defaults(cfg)
     env = cfg.make_env(terminate_on_success=False)
     logs = {}
@@ -148,7 +154,9 @@ def ratchet_steps(hand_z: np.ndarray, joint: np.ndarray | None = None) -> int:
 def run_expert(args) -> dict:
     from lerobot_objectcentric.metaworld import experts
 
-    cfg = MetaworldPointcloudEnvConfig(task="handle-pull-v3", obs_type="state", object_xy=args.xy)
+    cfg = MetaworldPointcloudEnvConfig(
+        task="handle-pull-v3", obs_type="state", object_xy=args.xy, action_reference=args.action_reference
+    )
     if args.placement == "train":
         apply_record_defaults(cfg)
     env = cfg.make_env(terminate_on_success=False).unwrapped
@@ -260,6 +268,9 @@ def main() -> None:
         "--target_bias", type=float, nargs=3, default=[0.0, 0.0, 0.0], help="expert: [m] added to the target"
     )
     p.add_argument("--override", nargs="*", default=[])
+    p.add_argument(
+        "--action_reference", choices=["hand", "mocap"], default="hand", help="policy, expert: the env's"
+    )
     p.add_argument("--grasp_width", type=float, default=0.03, help="track: tracking_grasp_width [m]")
     p.add_argument("--empty_width", type=float, default=0.005, help="track: tracking_empty_width [m]")
     p.add_argument("--attach_radius", type=float, default=0.06, help="track: tracking_attach_radius [m]")

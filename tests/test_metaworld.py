@@ -72,6 +72,7 @@ def test_env_is_deterministic_under_a_seed():
         ({"object_yaw_deg": 60.0}, "object_yaw_deg=60.0 must lie in"),
         ({"obs_type": "pixels"}, "obs_type='pixels' is unknown"),
         ({"episode_length": 600}, "episode_length=600"),
+        ({"action_reference": "tcp"}, "action_reference='tcp' is unknown"),
     ],
 )
 def test_config_rejects_bad_knobs(kwargs, match):
@@ -99,6 +100,29 @@ def test_action_mapping_round_trips():
     far = target.copy()
     far[:3] = hand + 1.0  # a target 1 m away: a full-speed step, clipped
     np.testing.assert_array_equal(pose_to_metaworld_action(far, hand, 0.01)[:3], 1.0)
+
+
+@pytest.mark.parametrize("reference", ["hand", "mocap"])
+def test_action_reference_sets_what_the_target_is_reached_from(reference):
+    """ "hand": MetaWorld's mocap moves by (target - measured hand); "mocap": the target becomes the mocap
+    target. The recorder's inverse (`metaworld_target`) gives back MetaWorld's action either way."""
+    env = MetaworldPointcloudEnv(task="handle-pull-v3", obs_type="state", action_reference=reference)
+    env.reset(seed=0)
+    mocap = env._env.data.mocap_pos
+    for _ in range(5):  # moving: the mocap runs ahead of the hand
+        env.step(env.metaworld_target(np.array([0.0, 0.0, -1.0, 1.0])))
+    assert np.linalg.norm(mocap[0] - env.hand_position()) > 0.005
+    action = np.array([0.3, -0.2, 0.5, 1.0], dtype=np.float32)
+    target = env.metaworld_target(action)
+    origin = env.action_origin()
+    np.testing.assert_allclose(pose_to_metaworld_action(target, origin, 0.01), action, atol=1e-5)
+    target = target.copy()
+    target[:3] = mocap[0] + [0.004, -0.003, 0.002]
+    hand, before = env.hand_position(), mocap[0].copy()
+    env.step(target)
+    expected = target[:3] if reference == "mocap" else before + np.clip(target[:3] - hand, -0.01, 0.01)
+    np.testing.assert_allclose(mocap[0], expected, atol=1e-6)
+    env.close()
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -259,6 +283,37 @@ def test_smooth_handle_pull_expert_lifts_in_one_motion(placement):
         mw_success, mw_steps, mw_drops = _handle_pull_episode(env, env.expert_policy, seed)
         assert mw_success and mw_drops >= 10 and mw_steps > steps
     env.close()
+
+
+def test_mocap_reference_records_the_press_that_lifts_handle_pull():
+    """With `action_reference="mocap"` the recorded targets show where the smooth expert drives the hand while it
+    lifts the lever (into the grip, above the hand); with the default they sit on the hand (issue 38). The
+    recorded targets replay to success."""
+    frames_of = {}
+    for reference in ("hand", "mocap"):
+        cfg = MetaworldPointcloudEnvConfig(
+            task="handle-pull-v3", obs_type="clouds", action_reference=reference, **SMALL
+        )
+        mw_record.apply_record_defaults(cfg)
+        env = mw_record.make_env(cfg)
+        seed, frames = mw_record.simulate_episode(env, 3)
+        assert frames is not None
+        replay = mw_record.make_env(cfg)
+        replay.reset(seed=seed)
+        for frame in frames:
+            *_, info = replay.step(frame["action"])
+        assert info["is_success"]
+        env.close()
+        replay.close()
+        frames_of[reference] = frames
+    joint = np.array([f["object_joint"][0] for f in frames_of["mocap"]])
+    lifting = np.flatnonzero(joint - joint[0] >= 0.005)
+    for reference, frames in frames_of.items():
+        offset = np.array([frames[t]["action"][:3] - frames[t]["observation.state"][:3] for t in lifting])
+        if reference == "mocap":
+            assert np.median(offset[:, 1]) > 0.01 and np.median(offset[:, 2]) > 0.01
+        else:
+            assert np.abs(np.median(offset[:, 1])) < 0.002 and np.median(offset[:, 2]) < 0.005
 
 
 def test_recorder_runs_the_smooth_expert_for_handle_pull_only():

@@ -16,6 +16,9 @@ from lerobot_objectcentric.env_config import pose_env_features
 from lerobot_objectcentric.metaworld import tasks
 
 OBS_TYPES = ("full", "clouds", "state")
+# What the 10-D target's position is taken relative to when it becomes MetaWorld's delta action
+# (`metaworld.env.pose_to_metaworld_action`): the measured hand, or MetaWorld's mocap target itself.
+ACTION_REFERENCES = ("hand", "mocap")
 
 
 def require_metaworld() -> None:
@@ -36,7 +39,9 @@ class MetaworldPointcloudEnvConfig(MetaworldEnv):
     [deg] (unset: MetaWorld's own randomisation, not turned), `placement_noise` (+-2 cm, +-3 deg on the knobs set),
     `start_xyz_noise` [m] / `start_yaw_noise_deg` (hand start), `obs_type` "full" | "clouds" | "state",
     `observation_height` / `observation_width` (images and the depth render of the clouds), `num_points`,
-    `scene_num_points`, `render_height` / `render_width` (videos), `episode_length` (<= 500, MetaWorld's limit).
+    `scene_num_points`, `render_height` / `render_width` (videos), `episode_length` (<= 500, MetaWorld's limit),
+    `action_reference` "hand" | "mocap" (the 10-D target's position is reached from the measured hand, or it
+    becomes MetaWorld's mocap target; `metaworld.env.MetaworldPointcloudEnv`). Record and evaluate with the same.
     """
 
     task: str = "door-open-v3"
@@ -54,6 +59,7 @@ class MetaworldPointcloudEnvConfig(MetaworldEnv):
     scene_num_points: int = 1024
     render_height: int = 256
     render_width: int = 256
+    action_reference: str = "hand"
     multitask_eval: bool = False
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(
@@ -73,6 +79,10 @@ class MetaworldPointcloudEnvConfig(MetaworldEnv):
         tasks.validate_placement(self.task, self.object_xy, self.object_yaw_deg)
         if self.obs_type not in OBS_TYPES:
             raise ValueError(f"obs_type={self.obs_type!r} is unknown; choose one of {OBS_TYPES}.")
+        if self.action_reference not in ACTION_REFERENCES:
+            raise ValueError(
+                f"action_reference={self.action_reference!r} is unknown; choose one of {ACTION_REFERENCES}."
+            )
         if not 1 <= self.episode_length <= 500:
             raise ValueError(
                 f"episode_length={self.episode_length} must lie in [1, 500] (MetaWorld's limit)."
@@ -105,6 +115,7 @@ class MetaworldPointcloudEnvConfig(MetaworldEnv):
             "start_xyz_noise": tuple(self.start_xyz_noise or (0.0, 0.0, 0.0)),
             "start_yaw_noise_deg": self.start_yaw_noise_deg or 0.0,
             "max_episode_steps": self.episode_length,
+            "action_reference": self.action_reference,
             "render_mode": self.render_mode,
         }
 

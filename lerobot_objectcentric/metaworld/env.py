@@ -18,6 +18,7 @@ from lerobot_objectcentric.metaworld import tasks
 from lerobot_objectcentric.metaworld.camera import CloudCamera
 
 OBS_TYPES = ("full", "clouds", "state")
+ACTION_REFERENCES = ("hand", "mocap")
 MAX_EPISODE_STEPS = 500  # MetaWorld's `max_path_length`: stepping past it raises
 GRIPPER_MAX_WIDTH = 0.1  # [m] MetaWorld's normalisation of the claw distance (obs[3] = distance / 0.1)
 CLOUD_BOUND = 5.0
@@ -39,7 +40,11 @@ class MetaworldPointcloudEnv(MetaworldEnv):
     MetaWorld's 4-D action: the position delta from the MEASURED hand position divided by MetaWorld's
     `action_scale` (0.01 m) and clipped to [-1, 1], and the gripper `1 - 2 w / 0.1` clipped to [-1, 1]. The
     rot6d part is ignored: the Sawyer's mocap holds the hand at one orientation, and `agent_pos` reports the
-    measured one.
+    measured one. With `action_reference="mocap"` the delta is taken from MetaWorld's mocap target instead, so
+    the target (within 1 cm per step and axis) becomes the mocap target itself: MetaWorld adds each delta to the
+    mocap, which with the measured hand as reference integrates every error of an absolute target, and where
+    the hand is blocked (pressed into handle-pull's grip, lifting it) the mocap runs 1.5-2 cm ahead of the hand,
+    state that the default mapping's targets do not show (issue 38).
 
     Observations: `agent_pos` (10,) = hand position, rot6d of the hand's measured rotation, claw distance [m];
     `point_cloud` (num_points, 3) of the task's object only and `scene_point_cloud` (scene_num_points, 3),
@@ -83,11 +88,16 @@ class MetaworldPointcloudEnv(MetaworldEnv):
         start_xyz_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
         start_yaw_noise_deg: float = 0.0,
         max_episode_steps: int = MAX_EPISODE_STEPS,
+        action_reference: str = "hand",
         terminate_on_success: bool = True,
         render_mode: str | None = "rgb_array",
     ):
         if obs_type not in OBS_TYPES:
             raise ValueError(f"obs_type={obs_type!r} is unknown; choose one of {OBS_TYPES}.")
+        if action_reference not in ACTION_REFERENCES:
+            raise ValueError(
+                f"action_reference={action_reference!r} is unknown; choose one of {ACTION_REFERENCES}."
+            )
         if not 1 <= max_episode_steps <= MAX_EPISODE_STEPS:
             raise ValueError(f"max_episode_steps={max_episode_steps} must lie in [1, {MAX_EPISODE_STEPS}].")
         for name, value in [
@@ -125,6 +135,7 @@ class MetaworldPointcloudEnv(MetaworldEnv):
         if self.start_yaw_noise_deg < 0:
             raise ValueError(f"start_yaw_noise_deg must be >= 0, got {start_yaw_noise_deg!r}.")
         self._max_episode_steps = max_episode_steps
+        self.action_reference = action_reference
         self.terminate_on_success = terminate_on_success
         self.observation_space = self._make_observation_space()
         low = np.concatenate([tasks.HAND_LOW, -np.ones(6), [0.0]]).astype(np.float32)
@@ -233,7 +244,7 @@ class MetaworldPointcloudEnv(MetaworldEnv):
             raise ValueError(f"action must be finite, got {action.tolist()}.")
         env = self._env
         raw, reward, _, _, mw_info = env.step(
-            pose_to_metaworld_action(action, self.hand_position(), env.action_scale)
+            pose_to_metaworld_action(action, self.action_origin(), env.action_scale)
         )
         self._raw_obs = raw
         self._record_contact()
@@ -245,8 +256,15 @@ class MetaworldPointcloudEnv(MetaworldEnv):
     def metaworld_target(self, metaworld_action: np.ndarray) -> np.ndarray:
         """The 10-D target that this env turns into MetaWorld's 4-D `metaworld_action` now (the recorder's)."""
         return metaworld_action_to_pose(
-            metaworld_action, self.hand_position(), self.agent_pos()[3:9], self._env.action_scale
+            metaworld_action, self.action_origin(), self.agent_pos()[3:9], self._env.action_scale
         )
+
+    def action_origin(self) -> np.ndarray:
+        """(3,) [m] what the 10-D target's position is reached from (`action_reference`): the measured hand,
+        or MetaWorld's mocap target."""
+        if self.action_reference == "mocap":
+            return self._env.data.mocap_pos[0].copy()
+        return self.hand_position()
 
     # --- State --------------------------------------------------------------------------------------------
 

@@ -2,7 +2,7 @@
 
 Usage:
   python benchmarks/handle_pull_diag.py policy CKPT OUT.npz [--xy X Y] [--seeds 0 1 2] [--steps 300]
-      [--override key=value ...]
+      [--override key=value ...] [--record_starts] [--action_reference hand|mocap]
   python benchmarks/handle_pull_diag.py replay DATASET_ROOT OUT.npz [--episodes 0 1 2]
   python benchmarks/handle_pull_diag.py expert OUT.npz [--expert metaworld|smooth] [--placement train|standard]
       [--xy X Y] [--seeds 0 1 2] [--steps 500] [--target_noise STD] [--target_bias DX DY DZ]
@@ -30,7 +30,11 @@ import torch
 
 import lerobot_objectcentric  # noqa: F401
 from lerobot_objectcentric.metaworld.config import MetaworldPointcloudEnvConfig
-from lerobot_objectcentric.metaworld.record import apply_record_defaults
+from lerobot_objectcentric.metaworld.record import (
+    RECORD_START_XYZ_NOISE,
+    RECORD_START_YAW_NOISE_DEG,
+    apply_record_defaults,
+)
 
 OBS_STATE_KEY = "observation.state"
 
@@ -52,6 +56,10 @@ def rollout_policy(args) -> dict:
         episode_length=args.steps,
         action_reference=args.action_reference,
     )
+    if args.record_starts:
+        # The recorder's varied hand starts (without them, at an `--xy`, the seeds differ in cloud noise only).
+        cfg.start_xyz_noise = list(RECORD_START_XYZ_NOISE)
+        cfg.start_yaw_noise_deg = RECORD_START_YAW_NOISE_DEG
     overrides = dict(kv.split("=", 1) for kv in args.override)
     policy, to_batch, to_action = load_policy_chain(Path(args.path), cfg, overrides, "cpu")
     env = cfg.make_env(terminate_on_success=True)
@@ -271,6 +279,7 @@ def main() -> None:
     p.add_argument(
         "--action_reference", choices=["hand", "mocap"], default="hand", help="policy, expert: the env's"
     )
+    p.add_argument("--record_starts", action="store_true", help="policy: the recorder's varied hand starts")
     p.add_argument("--grasp_width", type=float, default=0.03, help="track: tracking_grasp_width [m]")
     p.add_argument("--empty_width", type=float, default=0.005, help="track: tracking_empty_width [m]")
     p.add_argument("--attach_radius", type=float, default=0.06, help="track: tracking_attach_radius [m]")

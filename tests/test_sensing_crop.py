@@ -101,11 +101,8 @@ def _surface_samples(model: mujoco.MjModel, data: mujoco.MjData, geoms: np.ndarr
     return np.concatenate(points)
 
 
-@pytest.mark.parametrize("robot", ["panda", "ur5e"])
-def test_self_filter_removes_every_point_of_the_arm_at_random_joints(robot):
-    """Points on every drawn collision geom of the scene's arm (the sensing render's stand-ins included), at
-    random joints and gripper openings, are all the robot's; the filter places its own arm-alone model."""
-    rng = np.random.default_rng(0)
+def _arm_scene(robot: str) -> tuple:
+    """The scene's model and data, the arm's self-filter, its drawn collision geoms and its joints."""
     model = scene.build_scene_model(1.0, robot)
     data = mujoco.MjData(model)
     filt = SelfFilter(robot)
@@ -113,7 +110,15 @@ def test_self_filter_removes_every_point_of_the_arm_at_random_joints(robot):
     drawn = np.flatnonzero(
         (model.body_rootid[model.geom_bodyid] == arm_root) & (model.geom_group == c.SENSING_GEOM_GROUP)
     )
-    joints = [model.joint(j) for j in filt.arm.joints]
+    return model, data, filt, drawn, [model.joint(j) for j in filt.arm.joints]
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5e"])
+def test_self_filter_removes_every_point_of_the_arm_at_random_joints(robot):
+    """Points on every drawn collision geom of the scene's arm (the sensing render's stand-ins included), at
+    random joints and gripper openings, are all the robot's; the filter places its own arm-alone model."""
+    rng = np.random.default_rng(0)
+    model, data, filt, drawn, joints = _arm_scene(robot)
     widths, linkage = filt._widths, filt._linkage
     for _ in range(5):
         q = np.array([rng.uniform(*j.range) for j in joints])
@@ -133,14 +138,7 @@ def test_self_filter_equals_its_rule_geom_by_geom(robot):
     geom, it is inside the geom's inflated bounding sphere and its inflated bounding box (in the geom's frame)
     and at most `margin` outside it (meshes: the largest plane violation), on points scattered around the arm."""
     rng = np.random.default_rng(3)
-    model = scene.build_scene_model(1.0, robot)
-    data = mujoco.MjData(model)
-    filt = SelfFilter(robot)
-    arm_root = model.body(filt.arm.base_body).id
-    drawn = np.flatnonzero(
-        (model.body_rootid[model.geom_bodyid] == arm_root) & (model.geom_group == c.SENSING_GEOM_GROUP)
-    )
-    joints = [model.joint(j) for j in filt.arm.joints]
+    model, data, filt, drawn, joints = _arm_scene(robot)
     for _ in range(3):
         q = np.array([rng.uniform(*j.range) for j in joints])
         data.qpos[[j.qposadr[0] for j in joints]] = q

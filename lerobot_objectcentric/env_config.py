@@ -39,13 +39,14 @@ class DoorSceneConfig:
     point-cloud policies) or "state"; `cloud_render_scale` renders the depth deprojected into the clouds
     this many times larger than the images. `obs_contact_label` adds the ground-truth contact label to the
     observations (oracle ablation only).
-    Door cloud: `cloud_source` "mask" (the renderer's segmentation, the default) or "crop" (as a real robot: the
+    Door cloud: `cloud_source` "crop" (the default, as a real robot senses it: the
     depth inside the crop box `crop_box_low` / `crop_box_high` [m, base frame; unset: the default that holds the
     door of every knob setting], the arm removed by its self-filter with `self_filter_margin` [m], and what lies
     more than `crop_behind_face` [m] behind the door's face as the camera sees it, null: nothing, and the
-    points with no other within `crop_isolated_radius` [m], null: none);
-    `depth_noise` "none" or "realsense_d435" (a stereo RGB-D camera's errors and holes on the depth of both
-    clouds and the depth image; `gym_door.depth_noise`). `obs_joint_positions` adds the arm's joints and pad
+    points with no other within `crop_isolated_radius` [m], null: none) or "mask" (the renderer's segmentation,
+    which no real camera has: the noiseless cloud of the paper's comparison); `depth_noise` "realsense_d435"
+    (the default: a stereo RGB-D camera's errors and holes on the depth of both clouds and the depth image;
+    `gym_door.depth_noise`) or "none". `obs_joint_positions` adds the arm's joints and pad
     distance, `obs_depth` the metric depth image the clouds come from (the `objectcentric_depth_to_cloud`
     step's inputs).
     Rendering: `render_height` x `render_width` [px] is the size of `render()`'s image, i.e. of
@@ -75,8 +76,8 @@ class DoorSceneConfig:
     num_points: int = 1024
     scene_num_points: int = 1024
     obs_contact_label: bool = False
-    cloud_source: str = "mask"
-    depth_noise: str = "none"
+    cloud_source: str = "crop"
+    depth_noise: str = "realsense_d435"
     crop_box_low: list[float] | None = None
     crop_box_high: list[float] | None = None
     self_filter_margin: float = 0.02

@@ -681,7 +681,7 @@ def test_slurm_resources_per_kind_of_job(tmp_path):
 
 def test_env_knobs_reach_every_recording_and_evaluation_and_name_the_results_folder(monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)  # default results folders, relative to the working directory
-    sensing = ["--env.cloud_source=crop", "--env.depth_noise=realsense_d435"]
+    sensing = ["--env.cloud_source=mask", "--env.depth_noise=none"]
     args = [
         "--policies=[act,dp3,objectcentric_act_oracle_contact]",
         "--seeds=[0]",
@@ -689,7 +689,7 @@ def test_env_knobs_reach_every_recording_and_evaluation_and_name_the_results_fol
     ]
     cfg = env_args.parse_args(BenchmarkConfig, [*args, *sensing], env_types=["door"])
     plain = env_args.parse_args(BenchmarkConfig, args, env_types=["door"])
-    assert cfg.out == Path("outputs/benchmark/cpu_cloud_source-crop_depth_noise-realsense_d435")
+    assert cfg.out == Path("outputs/benchmark/cpu_cloud_source-mask_depth_noise-none")
     assert plain.out == Path("outputs/benchmark/cpu") and plain.env_knobs == {}
     jobs, before = plan(cfg), {job.name: job for job in plan(plain)}
     records = [job for job in jobs if job.kind == "record" and "without cameras" not in job.name]
@@ -701,17 +701,17 @@ def test_env_knobs_reach_every_recording_and_evaluation_and_name_the_results_fol
         # The same command as without the knobs, in the new results folder, plus the sensing.
         old = [
             arg.replace(
-                "outputs/benchmark/cpu_cloud_source-crop_depth_noise-realsense_d435", "outputs/benchmark/cpu"
+                "outputs/benchmark/cpu_cloud_source-mask_depth_noise-none", "outputs/benchmark/cpu"
             )
             for arg in command
             if arg not in sensing
         ]
         assert old == before[job.name].command(), job.name
     oracle = next(job for job in evals if "oracle" in job.name).command()
-    assert oracle.index("--env.cloud_source=crop") < oracle.index("--env.obs_contact_label=true")
+    assert oracle.index("--env.cloud_source=mask") < oracle.index("--env.obs_contact_label=true")
     speed = next(job for job in jobs if job.kind == "speed")
     assert speed.alone and benchmark.speed_spec(cfg, [METHODS["dp3"]])["policies"]["dp3"]["env"] == {
-        "cloud_source": "crop", "depth_noise": "realsense_d435", "variation": 1, "obs_type": "clouds"
+        "cloud_source": "mask", "depth_noise": "none", "variation": 1, "obs_type": "clouds"
     }  # fmt: skip
     # Another knob (a tuple) names the folder as the sweep's do.
     scaled = env_args.parse_args(BenchmarkConfig, ["--env.door_xy=[0.6,0.1]"], env_types=["door"])

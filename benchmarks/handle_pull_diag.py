@@ -7,7 +7,7 @@ Usage:
   python benchmarks/handle_pull_diag.py expert OUT.npz [--expert metaworld|smooth] [--placement train|standard]
       [--xy X Y] [--seeds 0 1 2] [--steps 500] [--target_noise STD] [--target_bias DX DY DZ]
   python benchmarks/handle_pull_diag.py track DATASET_ROOT OUT.npz [--episodes 0 1 2] [--grasp_width W]
-      [--empty_width W]
+      [--empty_width W] [--robot_type sawyer|panda|...]
 
 Logs per step: hand position, object joint, 10-D action target, p* (policy), first contact, success.
 `expert` runs a scripted expert through the env's 10-D action path, as the recorder does (`--placement train`:
@@ -18,7 +18,8 @@ downward steps of the hand > 3 mm (the ratchet) and the largest lead of the moca
 adds each step's (target - hand) to its mocap target, so the perturbation accumulates there.
 `track` runs the contact tracker (`contact.tracking`) over recorded demos with a perfect per-step estimate (the
 centre of each frame's labelled points) and the recorded hand state, and prints how far the tracked p* gets from
-it: what the tracker alone costs at inference (training uses the label).
+it: what the tracker alone costs at inference (training uses the label). The band widths left unset are those of
+the dataset's gripper (its `robot_type`, or `--robot_type`: `contact.gripper`), as a policy trained on it gets.
 """
 
 import argparse
@@ -217,13 +218,18 @@ def run_expert(args) -> dict:
 
 
 def track_demos(args) -> dict:
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     from lerobot_objectcentric.constants import OBS_CONTACT_LABEL, OBS_POINT_CLOUD
+    from lerobot_objectcentric.contact.gripper import resolve_band
     from lerobot_objectcentric.contact.tracking import track_contact_point
 
+    robot_type = args.robot_type or json.loads((Path(args.path) / "meta/info.json").read_text())["robot_type"]
+    band = resolve_band(args.empty_width, args.grasp_width, robot_type)
     columns = [OBS_STATE_KEY, OBS_POINT_CLOUD, OBS_CONTACT_LABEL, "episode_index"]
-    table = pq.read_table(Path(args.path) / "data/chunk-000/file-000.parquet", columns=columns)
+    files = sorted((Path(args.path) / "data").glob("*/*.parquet"))
+    table = pa.concat_tables([pq.read_table(f, columns=columns) for f in files])
     episode = table.column("episode_index").to_numpy()
     logs, rows = {}, []
     for e in args.episodes:
@@ -239,9 +245,9 @@ def track_demos(args) -> dict:
                 torch.from_numpy(true[None]),
                 torch.tensor([int(label.sum())]),
                 torch.from_numpy(state[None]),
-                args.grasp_width,
+                band.grasp_width,
                 args.attach_radius,
-                args.empty_width,
+                band.empty_width,
             )
             rec["error"].append(float(np.linalg.norm(track.point[0].numpy() - true)))
             rec["attached"].append(bool(track.attached[0]))
@@ -250,7 +256,7 @@ def track_demos(args) -> dict:
         logs[f"e{e}"] = rec
     worst, late, attached = (np.array(c) for c in zip(*rows, strict=True))
     print(
-        f"grasp_width {args.grasp_width} empty_width {args.empty_width}: |tracked p* - label| max per episode "
+        f"{robot_type}: grasp_width {band.grasp_width} empty_width {band.empty_width}: |tracked p* - label| max per episode "
         f"median {np.median(worst) * 1000:.0f} mm [{worst.min() * 1000:.0f}-{worst.max() * 1000:.0f}], mean over "
         f"the last 15 frames median {np.median(late) * 1000:.0f} mm, attached {attached.mean() * 100:.0f}% of "
         f"frames ({len(rows)} episodes)",
@@ -280,8 +286,9 @@ def main() -> None:
         "--action_reference", choices=["hand", "mocap"], default="hand", help="policy, expert: the env's"
     )
     p.add_argument("--record_starts", action="store_true", help="policy: the recorder's varied hand starts")
-    p.add_argument("--grasp_width", type=float, default=0.03, help="track: tracking_grasp_width [m]")
-    p.add_argument("--empty_width", type=float, default=0.005, help="track: tracking_empty_width [m]")
+    p.add_argument("--grasp_width", type=float, default=None, help="track: tracking_grasp_width [m]")
+    p.add_argument("--empty_width", type=float, default=None, help="track: tracking_empty_width [m]")
+    p.add_argument("--robot_type", default=None, help="track: the gripper's (default: the dataset's)")
     p.add_argument("--attach_radius", type=float, default=0.06, help="track: tracking_attach_radius [m]")
     args = p.parse_args()
     *path, args.out = args.paths

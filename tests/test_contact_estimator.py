@@ -26,7 +26,9 @@ def test_the_policy_config_holds_the_estimators_settings_with_its_defaults():
         ({"vote_axes": "xx"}, "vote_axes"),
         ({"contact_confidence": 0.0}, "contact_confidence"),
         ({"tracking_attach_radius": 0.0}, "tracking_attach_radius"),
-        ({"tracking_empty_width": 0.05}, "tracking_empty_width"),
+        ({"tracking_empty_width": 0.05, "tracking_grasp_width": 0.03}, "tracking_empty_width"),
+        ({"tracking_empty_width": -0.01}, "tracking_empty_width"),
+        ({"tracking_grasp_width": 0.0}, "tracking_grasp_width"),
     ],
 )
 def test_bad_settings_are_rejected_naming_the_field(overrides, match):

@@ -346,6 +346,46 @@ def test_backend_is_registered_with_the_recorder():
     assert recording_backend("metaworld_pointcloud").simulate_episode is mw_record.simulate_episode
 
 
+@pytest.mark.parametrize("task", ["handle-pull-v3", "door-open-v3"])
+def test_sawyer_claws_shut_on_nothing_read_below_its_band_so_the_tracker_holds_nothing(task):
+    """The Sawyer's claws stop 29.7 mm apart: inside the 2F-85's band, where p* rode up with the empty claws on
+    handle-pull (issue 38); below the Sawyer's own band, which the recorder's `robot_type` names."""
+    import torch
+
+    from lerobot_objectcentric.contact.gripper import GRIPPER_BANDS, ROBOTIQ_2F85
+    from lerobot_objectcentric.contact.tracking import track_contact_point
+
+    sawyer = GRIPPER_BANDS[mw_record.robot_type(MetaworldPointcloudEnvConfig(task=task))]
+    env = MetaworldPointcloudEnv(task=task, obs_type="state")
+    obs, _ = env.reset(seed=0)
+    target = obs["agent_pos"].astype(np.float64)
+    target[:3] = np.clip(target[:3] + np.array([0.0, 0.0, 0.05]), tasks.HAND_LOW, tasks.HAND_HIGH)
+    target[9] = 0.0  # shut the claws, away from the object
+    candidate = torch.from_numpy(target[None, :3] + 0.02).float()  # p* 3.5 cm from the hand
+    tracks = {"sawyer": None, "2f85": None}
+    readings, attached = [], {name: [] for name in tracks}
+    for _ in range(40):
+        obs, *_ = env.step(target)
+        assert env._gripper_object_touch() is None
+        readings.append(float(obs["agent_pos"][9]))
+        for name, band in (("sawyer", sawyer), ("2f85", ROBOTIQ_2F85)):
+            tracks[name] = track_contact_point(
+                tracks[name],
+                candidate,
+                torch.tensor([5]),
+                torch.from_numpy(obs["agent_pos"][None]),
+                band.grasp_width,
+                0.06,
+                band.empty_width,
+            )
+            attached[name].append(bool(tracks[name].attached[0]))
+    env.close()
+    shut = int(np.argmax(np.array(readings) < sawyer.empty_width))  # the first step the claws read shut
+    assert readings[shut] < sawyer.empty_width and max(readings[shut:]) < sawyer.empty_width
+    assert not any(attached["sawyer"][shut:])
+    assert all(attached["2f85"][shut:])  # the band before: p* held by the empty claws
+
+
 @pytest.mark.slow
 def test_record_train_eval_through_the_console_scripts(tmp_path):
     """4 drawer demos -> 20 training steps -> 2 evaluation episodes, through the installed console scripts."""

@@ -1045,7 +1045,11 @@ def test_wrong_action_dimension_is_a_clear_error():
         ({"contact_confidence": 1.0}, "contact_confidence"),
         ({"tracking_grasp_width": 0.0}, "tracking_grasp_width"),
         ({"tracking_attach_radius": -0.1}, "tracking_attach_radius"),
-        ({"tracking_empty_width": 0.03}, r"tracking_empty_width. must be in \[0, tracking_grasp_width\)"),
+        (
+            {"tracking_empty_width": 0.03, "tracking_grasp_width": 0.03},
+            r"tracking_empty_width. must be in \[0, tracking_grasp_width\)",
+        ),
+        ({"tracking_empty_width": -0.01}, "tracking_empty_width"),
         ({"n_action_steps": CHUNK + 1}, "n_action_steps"),
         ({"door_cut_probability": -0.5}, "door_cut_probability"),
         ({"door_cut_max_fraction": 1.0}, "door_cut_max_fraction"),

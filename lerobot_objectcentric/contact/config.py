@@ -7,6 +7,8 @@ through this class and takes its defaults from it.
 
 from dataclasses import dataclass, fields
 
+from lerobot_objectcentric.contact.gripper import GripperBand, resolve_band
+
 CONTACT_POINT_MODES = ("argmax", "topk_mean")
 DOOR_AXES = "xyz"  # the door frame's axes: x out of the panel, y along its width, z up
 
@@ -66,13 +68,16 @@ class ContactPointConfig:
             -30 deg) the arm hides the handle and per-step estimates drift off it.
         contact_confidence: Contact probability in (0, 1) a point needs to count as confident (the tracker's
             evidence, the extent bound's handle points).
-        tracking_grasp_width: Gripper opening [m] (> 0) below which a gripper near p* holds the handle (the bar
-            is 2.4 cm thick: a gripper closed on it reads 1.4-1.9 cm).
+        tracking_grasp_width: Gripper opening [m] (> 0) below which a gripper near p* holds the handle (the
+            2F-85 on the door's 2.4 cm bar reads 1.4-1.9 cm). None (default) = the band of the gripper the data
+            was recorded with (`contact.gripper`: the policy takes it from the dataset's `robot_type` at
+            training; without one, the 2F-85's 0.03).
         tracking_attach_radius: Largest distance [m] (> 0) between the closing gripper and p* that counts as a
             grasp.
         tracking_empty_width: Gripper opening [m], in [0, tracking_grasp_width), below which the closed gripper
-            holds nothing (past the 1.4 cm handle posts): p* is released, so a missed grasp does not drag p*
-            along with the gripper.
+            holds nothing (the 2F-85 past the 1.4 cm handle posts; the Sawyer's claws, which stop 29.7 mm
+            apart): p* is released, so a missed grasp does not drag p* along with the gripper. None (default)
+            = the recording gripper's band, as `tracking_grasp_width` (the 2F-85's 0.005).
     """
 
     contact_point_mode: str = "topk_mean"
@@ -84,9 +89,9 @@ class ContactPointConfig:
     contact_extent_bound: bool = True
     contact_tracking: bool = True
     contact_confidence: float = 0.5
-    tracking_grasp_width: float = 0.03
+    tracking_grasp_width: float | None = None
     tracking_attach_radius: float = 0.06
-    tracking_empty_width: float = 0.005
+    tracking_empty_width: float | None = None
 
     def __post_init__(self):
         if self.contact_point_mode not in CONTACT_POINT_MODES:
@@ -114,14 +119,22 @@ class ContactPointConfig:
             )
         if not 0.0 < self.contact_confidence < 1.0:
             raise ValueError(f"`contact_confidence` must be in (0, 1), got {self.contact_confidence}.")
-        for name in ("tracking_grasp_width", "tracking_attach_radius"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"`{name}` must be > 0 [m], got {getattr(self, name)}.")
-        if not 0.0 <= self.tracking_empty_width < self.tracking_grasp_width:
+        if not self.tracking_attach_radius > 0.0:
+            raise ValueError(f"`tracking_attach_radius` must be > 0 [m], got {self.tracking_attach_radius}.")
+        if self.tracking_grasp_width is not None and not self.tracking_grasp_width > 0.0:
             raise ValueError(
-                "`tracking_empty_width` must be in [0, tracking_grasp_width), got "
-                f"{self.tracking_empty_width} (tracking_grasp_width {self.tracking_grasp_width})."
+                f"`tracking_grasp_width` must be > 0 [m] or None, got {self.tracking_grasp_width}."
             )
+        if self.tracking_empty_width is not None and not self.tracking_empty_width >= 0.0:
+            raise ValueError(
+                f"`tracking_empty_width` must be >= 0 [m] or None, got {self.tracking_empty_width}."
+            )
+        if self.tracking_empty_width is not None and self.tracking_grasp_width is not None:
+            self.tracking_band()  # checks the pair; with one unset, the policy checks it with the dataset's band
+
+    def tracking_band(self, robot_type: str | None = None) -> GripperBand:
+        """The tracker's band: the `tracking_*` widths that are set, the others from `robot_type`'s gripper."""
+        return resolve_band(self.tracking_empty_width, self.tracking_grasp_width, robot_type)
 
     @classmethod
     def of(cls, config: object) -> "ContactPointConfig":

@@ -15,6 +15,7 @@ from torch import Tensor
 
 from lerobot_objectcentric.contact import rules
 from lerobot_objectcentric.contact.config import ContactPointConfig
+from lerobot_objectcentric.contact.gripper import resolve_band
 from lerobot_objectcentric.contact.tracking import ContactTrack, confident_mean, track_contact_point
 from lerobot_objectcentric.geometry import masked_extents, to_cloud_frame
 
@@ -180,14 +181,16 @@ class ContactPointEstimator:
             candidate = confident_mean(points, relative, confident, topk)
         else:
             candidate = rules.contact_point_from_scores(points, scores, mode, topk)
+        # The policy sets the band from its dataset's gripper when it is made; still unset here, the 2F-85's.
+        band = resolve_band(self.config.tracking_empty_width, self.config.tracking_grasp_width, None)
         return track_contact_point(
             previous,
             self.bound(candidate, evidence, scores),
             confident,
             gripper_pose,
-            self.config.tracking_grasp_width,
+            band.grasp_width,
             self.config.tracking_attach_radius,
-            self.config.tracking_empty_width,
+            band.empty_width,
         )
 
     @torch.no_grad()

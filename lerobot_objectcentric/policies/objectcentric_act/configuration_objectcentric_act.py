@@ -78,7 +78,9 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             with their ranges and defaults in `lerobot_objectcentric.contact.ContactPointConfig`, which checks
             them. Flat here, under the same names, so that `--policy.contact_prior_radius=...`, the presets and
             saved configs keep their spellings. A checkpoint saved before the prior or the bound existed loads
-            without it (`checkpoint_format`).
+            without it (`checkpoint_format`). `tracking_empty_width` and `tracking_grasp_width` left unset
+            (None) take the band of the dataset's gripper when the policy is made (`apply_gripper_band`), and
+            a checkpoint stores the numbers: one trained before that keeps the 2F-85's 0.005 / 0.03.
         contact_votes: Give the PointNet a vote head (an addition to the paper): every point also regresses the
             offset to the labelled p*, trained on the door points within `vote_radius` of it, and p* at
             inference is the mean of the confident points' votes instead of the points themselves. When the
@@ -182,9 +184,9 @@ class ObjectCentricACTConfig(PreTrainedConfig):
     contact_min_standoff: float | None = CONTACT.contact_min_standoff
     contact_tracking: bool = CONTACT.contact_tracking
     contact_confidence: float = CONTACT.contact_confidence
-    tracking_grasp_width: float = CONTACT.tracking_grasp_width
+    tracking_grasp_width: float | None = CONTACT.tracking_grasp_width
     tracking_attach_radius: float = CONTACT.tracking_attach_radius
-    tracking_empty_width: float = CONTACT.tracking_empty_width
+    tracking_empty_width: float | None = CONTACT.tracking_empty_width
 
     contact_votes: bool = True
     vote_axes: str = CONTACT.vote_axes
@@ -323,6 +325,12 @@ class ObjectCentricACTConfig(PreTrainedConfig):
             raise ValueError(
                 f"`dim_model` ({self.dim_model}) must be divisible by `n_heads` ({self.n_heads})."
             )
+
+    def apply_gripper_band(self, robot_type: str | None) -> None:
+        """Set the tracker's band widths left unset (None) to the band of `robot_type`'s gripper (a dataset's
+        `robot_type`, `contact.gripper.GRIPPER_BANDS`; None: the 2F-85's). Explicit widths stay."""
+        band = ContactPointConfig.of(self).tracking_band(robot_type)
+        self.tracking_empty_width, self.tracking_grasp_width = band.empty_width, band.grasp_width
 
     def get_optimizer_preset(self) -> AdamWConfig:
         return AdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)

@@ -68,11 +68,14 @@ class ObjectCentricACTPolicy(
         """
         Args:
             config: Policy configuration; its features must pass `validate_features()`.
-            **kwargs: Ignored (LeRobot's factory passes `dataset_stats` and `dataset_meta`; the normaliser lives
-                in the processors).
+            **kwargs: LeRobot's factory passes `dataset_stats` (ignored: the normaliser lives in the processors)
+                and, when it makes the policy from a dataset, `dataset_meta`: its `robot_type` names the
+                gripper whose band the contact tracker takes where `tracking_*_width` are unset
+                (`ObjectCentricACTConfig.apply_gripper_band`).
         """
         super().__init__(config)
         config.validate_features()
+        config.apply_gripper_band(getattr(kwargs.get("dataset_meta"), "robot_type", None))
         self.config = config
         self.model = ObjectCentricACT(config)
         # p* from the PointNet's output (the contact-error benchmark and the visualiser use this one too).

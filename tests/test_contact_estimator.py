@@ -69,3 +69,30 @@ def test_without_references_or_votes_p_star_is_the_papers_rule_on_points_off_the
     assert standing.sum() == 40  # the bar's points
     expected = rules.contact_point_from_scores(points, scores.masked_fill(~standing, -torch.inf), mode, 8)
     torch.testing.assert_close(p_star, expected)
+
+
+def test_the_tracker_holds_the_confident_mean_and_follows_the_estimate_of_tracking_off():
+    """All 40 bar points confident, the 8 most probable at one end: the held estimate is the confident points'
+    mean (mid-bar), the one p* follows while the gripper is closed on nothing is `estimate`'s (the top 8 at the
+    end), the estimate of tracking off, not the confident mean, which moved along handle-pull's bar (issue 38)."""
+    points = door(torch.Generator().manual_seed(0))
+    rotation = door_rotations(points)
+    normalized = normalize_cloud(points, rotation, "box")
+    probabilities = torch.full(points.shape[:2], 0.01)
+    probabilities[0, 200:] = 0.6 + 0.39 * (points[0, 200:, 1] - 0.09) / 0.12  # 0.6-0.99 along the bar
+    scores = probabilities.log()
+    evidence = ContactEvidence(points, normalized, rotation, scores)
+    estimator = ContactPointEstimator(ContactPointConfig(tracking_empty_width=0.005), NoReferences())
+    bar = points[0, 200:]
+    per_step = estimator.estimate(evidence)
+    assert (per_step[0] - bar.mean(dim=0)).norm() > 0.03  # the two estimates are apart
+
+    def gripper(width):
+        return torch.cat([torch.tensor([0.2, 0.0, 0.9, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]), torch.tensor([width])])
+
+    track = estimator.track(None, evidence, gripper(0.085)[None])  # open: the estimate to hold
+    weights = probabilities[0, 200:, None]
+    torch.testing.assert_close(track.point[0], (weights * bar).sum(0) / weights.sum())
+    track = estimator.track(track, evidence, gripper(0.0)[None])  # shut on nothing, far from p*: followed
+    assert not track.attached.any()
+    torch.testing.assert_close(track.point, per_step)

@@ -38,6 +38,20 @@ def empty_step(track, candidate, confident, state):
     )
 
 
+def both_step(track, held, per_step, confident, state):
+    """`empty_step` with the two estimates apart: `held` to hold, `per_step` to follow."""
+    return track_contact_point(
+        track,
+        torch.tensor([held]),
+        torch.tensor([confident]),
+        state,
+        GRASP_WIDTH,
+        RADIUS,
+        0.005,
+        per_step=torch.tensor([per_step]),
+    )
+
+
 FAR = gripper([0.0, 0.0, 0.6])
 
 
@@ -131,6 +145,32 @@ def test_a_gripper_closed_on_nothing_follows_the_moving_door():
     torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.13, 0.4]]))
 
 
+def test_p_star_follows_the_per_step_estimate_and_holds_the_confident_mean():
+    """Held for many steps, p* is the estimate meant to be held (the confident points' mean); followed step by
+    step (nothing confident yet, or closed on nothing) it is the per-step estimate, as with tracking off: the
+    confident mean there moved 2.8 cm along handle-pull's bar between steps (issue 38)."""
+    track = both_step(None, [0.9, 0.9, 0.9], [0.5, 0.1, 0.4], 0, FAR)  # nothing confident: followed
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.1, 0.4]]))
+    track = both_step(track, [0.9, 0.9, 0.9], [0.51, 0.1, 0.4], 0, FAR)
+    torch.testing.assert_close(track.point, torch.tensor([[0.51, 0.1, 0.4]]))
+    track = both_step(track, [0.5, 0.12, 0.4], [0.5, 0.16, 0.4], 8, FAR)  # the first confident estimate: held
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.12, 0.4]]))
+    track = both_step(track, [0.5, 0.13, 0.4], [0.5, 0.17, 0.4], 8, FAR)  # as many points: held, replaced
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.13, 0.4]]))
+    track = both_step(track, [0.9, 0.9, 0.9], [0.8, 0.8, 0.8], 2, FAR)  # fewer: the held one stays
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.13, 0.4]]))
+    shut = gripper([0.45, 0.1, 0.4], width=0.0)  # closed on nothing: the door may move, p* follows
+    for y in (0.11, 0.12):
+        track = both_step(track, [0.5, y + 0.03, 0.4], [0.5, y, 0.4], 3, shut)
+        torch.testing.assert_close(track.point, torch.tensor([[0.5, y, 0.4]]))
+    assert not track.attached.any()
+
+
+def test_a_first_confident_estimate_is_held():
+    track = both_step(None, [0.5, 0.12, 0.4], [0.5, 0.16, 0.4], 5, FAR)
+    torch.testing.assert_close(track.point, torch.tensor([[0.5, 0.12, 0.4]]))
+
+
 def test_batch_rows_are_tracked_independently():
     states = torch.cat([FAR, gripper([0.5, 0.1, 0.4], width=0.018)])
     track = track_contact_point(
@@ -163,6 +203,13 @@ def test_a_new_batch_size_starts_a_new_track():
 def test_bad_shapes_are_clear_errors(candidate, confident, state, match):
     with pytest.raises(ValueError, match=match):
         track_contact_point(None, candidate, confident, state, GRASP_WIDTH, RADIUS)
+
+
+def test_a_per_step_estimate_of_another_shape_is_a_clear_error():
+    with pytest.raises(ValueError, match="per_step"):
+        track_contact_point(
+            None, torch.zeros(1, 3), torch.zeros(1), FAR, GRASP_WIDTH, RADIUS, per_step=torch.zeros(2, 3)
+        )
 
 
 def test_confident_mean_is_topk_mean_with_few_confident_points_and_averages_all_of_many():

@@ -171,8 +171,12 @@ class ContactPointEstimator:
         self, previous: ContactTrack | None, evidence: ContactEvidence, gripper_pose: Tensor
     ) -> ContactTrack:
         """One step of the tracker (`contact.tracking`) from `previous` (None at an episode's first step) with
-        this observation's estimate and the gripper's pose (B, 10); the new track's `point` is p*."""
-        scores, points = self.candidates(evidence)
+        this observation's estimates and the gripper's pose (B, 10); the new track's `point` is p*.
+
+        The estimate the tracker holds is the confident points' mean (`confident_mean`, for `topk_mean`); the
+        one it follows step by step is `estimate`'s, as with tracking off (`contact.tracking` says why)."""
+        candidates = self.candidates(evidence)
+        scores, points = candidates
         mode, topk = self.config.contact_point_mode, self.config.contact_topk
         confident = (scores.exp() >= self.config.contact_confidence).sum(dim=1)
         if mode == "topk_mean":
@@ -191,6 +195,7 @@ class ContactPointEstimator:
             band.grasp_width,
             self.config.tracking_attach_radius,
             band.empty_width,
+            per_step=self.choose(evidence, candidates),
         )
 
     @torch.no_grad()

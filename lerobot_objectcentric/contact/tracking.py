@@ -18,6 +18,15 @@ occlusion:
   is closed and holds no p*, p* is the per-step estimate whenever that has a confident point: holding an
   estimate is only safe while the door is still.
 
+Two estimates of each observation go in, one for each way p* is taken. The one held for many steps is the
+confident points' mean (`confident_mean`): the top `contact_topk` of 40 near-1 points along a well-seen bar are
+an arbitrary subset, up to 4 cm to one side, and holding it would keep that error. Where p* follows each step
+(no confident point yet; closed holding nothing) it is the per-step estimate of tracking off
+(`contact_point_mode`, extent bound): there the confident points' mean moves with whichever points the claws
+leave in view, 2.8 cm along handle-pull's bar between steps, where the Sawyer's claws shut on nothing beside
+the handle for most of the episode (issue 38: seed 0's checkpoint opened 43 of 50 episodes with the confident
+mean there, 48 with the per-step estimate).
+
 All functions are pure: the policy keeps the returned `ContactTrack` between calls and drops it at reset.
 """
 
@@ -70,17 +79,22 @@ def track_contact_point(
     grasp_width: float,
     attach_radius: float,
     empty_width: float = 0.0,
+    per_step: Tensor | None = None,
 ) -> ContactTrack:
     """One step of the contact-point tracker.
 
     Args:
         track: The previous step's track, or None at the first step of an episode (or a new batch size).
-        candidate: (B, 3) this observation's p* from the PointNet [m].
+        candidate: (B, 3) this observation's p* from the PointNet to hold [m] (the estimator's: the confident
+            points' mean, `confident_mean`); taken where it rests on a confident point and p* is not followed.
         confident: (B,) number of door points whose contact probability passes the confidence threshold.
         gripper_pose: (B, 10) the state: gripper position, rot6d and opening in the base frame [m].
         grasp_width: Opening [m] below which the gripper counts as closed on the handle.
         attach_radius: Largest distance [m] between p* and the gripper at which a closing gripper holds it.
         empty_width: Opening [m] below which the closed gripper holds nothing (fingers past the handle).
+        per_step: (B, 3) this observation's p* to follow [m] (the estimator's: that of tracking off), taken
+            while no estimate has had a confident point and while the gripper is closed holding no p*. None:
+            `candidate`.
 
     Returns:
         The new track; its `point` is the p* to use.
@@ -92,9 +106,13 @@ def track_contact_point(
             f"confident must be ({candidate.shape[0]},) and gripper_pose ({candidate.shape[0]}, 10), got "
             f"{tuple(confident.shape)} and {tuple(gripper_pose.shape)}"
         )
+    per_step = candidate if per_step is None else per_step
+    if per_step.shape != candidate.shape:
+        raise ValueError(f"per_step must be {tuple(candidate.shape)}, got {tuple(per_step.shape)}")
     if track is None or track.point.shape != candidate.shape:
         no = torch.zeros(candidate.shape[0], dtype=torch.bool, device=candidate.device)
-        return ContactTrack(candidate, confident, no, torch.zeros_like(candidate))
+        point = torch.where((confident > 0)[:, None], candidate, per_step)
+        return ContactTrack(point, confident, no, torch.zeros_like(candidate))
     position, rotation = gripper_pose[:, :3], rot6d_to_matrix(gripper_pose[:, 3:9])
     # Closed on something: a gripper that missed the handle closes fully and must not carry p* along.
     closed = (gripper_pose[:, 9] < grasp_width) & (gripper_pose[:, 9] >= empty_width)
@@ -111,6 +129,9 @@ def track_contact_point(
     # does while the gripper is closed on nothing (the door may be moving).
     shut = (gripper_pose[:, 9] < grasp_width) & (confident > 0)
     better = ~attached & ((confident >= evidence) | shut)
-    point = torch.where(attached[:, None], held, torch.where(better[:, None], candidate, track.point))
+    # Followed (no confident point: evidence was 0 too; or shut), the per-step estimate; else it is held.
+    followed = better & (shut | (confident == 0))
+    fresh = torch.where(followed[:, None], per_step, candidate)
+    point = torch.where(attached[:, None], held, torch.where(better[:, None], fresh, track.point))
     evidence = torch.where(better, confident, evidence)
     return ContactTrack(point, evidence, attached, offset)

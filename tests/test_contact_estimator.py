@@ -46,8 +46,11 @@ class NoReferences:
 
 
 def door(generator: torch.Generator) -> torch.Tensor:
-    """(1, N, 3) a panel with a bar 8 cm in front of it."""
-    panel = (torch.rand(200, 3, generator=generator) - 0.5) * torch.tensor([0.02, 0.45, 0.8])
+    """(1, N, 3) a panel's face, as a camera sees it (5 mm of noise), with a bar 8 cm in front of it.
+
+    A face thicker than the face search's 1 cm slab (`gym_door.panel_face`) has no one plane: with 2 cm, a slab
+    turned 6 deg could hold the most of 200 random points, and the panel's edges then stood out as handle."""
+    panel = (torch.rand(200, 3, generator=generator) - 0.5) * torch.tensor([0.005, 0.45, 0.8])
     bar = torch.rand(40, 1, generator=generator)
     handle = torch.cat([torch.full_like(bar, 0.08), 0.09 + 0.12 * bar, torch.zeros_like(bar)], dim=1)
     return torch.cat([panel, handle])[None] + torch.tensor([0.6, 0.0, 0.5])

@@ -515,6 +515,33 @@ def test_face_search_counts_only_rows_that_can_win_and_picks_the_same_row(seed, 
         assert panel_face._densest_start(row) == int(np.argmax(panel_face._window_counts(row)))
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**16), size=st.integers(1, 800), grid=st.sampled_from([None, 0.01, 0.005, 0.0025])
+)
+def test_face_search_bounds_hold_the_exact_counts_and_pick_the_same_direction(seed, size, grid):
+    """The face search's compiled bounds (`_slab_count_bounds`) hold every direction's densest-slab count
+    between them (the count written out: sort numpy's projections, count each window), and the search that sorts
+    only the directions they leave (`_densest_direction`) picks the first direction of the most points, as
+    counting every direction does. Footprints of a few faces (one direction holds many points) or of scattered
+    points, on a grid of the slab width (or half, a quarter of it) where windows tie at their ends."""
+    rng = np.random.default_rng(seed)
+    sample = rng.uniform(-1.0, 1.0, (size, 2)) * rng.uniform(0.05, 1.5)
+    for _ in range(rng.integers(0, 3)):  # faces: points along a line, a few mm across it
+        angle, members = rng.uniform(0.0, np.pi), rng.random(size) < 0.4
+        along, across = np.array([np.cos(angle), np.sin(angle)]), np.array([-np.sin(angle), np.cos(angle)])
+        spread = rng.normal(0.0, rng.uniform(0.0, 0.006), members.sum())
+        sample[members] = np.outer(sample[members] @ along, along) + np.outer(spread + rng.normal(), across)
+    if grid is not None:
+        sample = np.round(sample / grid) * grid + 0.3
+    counts = [panel_face._window_counts(np.sort(sample @ n)).max() for n in panel_face._SEARCH_NORMALS]
+    fewest, most = panel_face._slab_count_bounds(
+        sample, panel_face._SEARCH_NORMAL_ROWS, panel_face._BOUND_BINS
+    )
+    assert (fewest <= counts).all() and (counts <= most).all()
+    assert panel_face._densest_direction(sample) == int(np.argmax(counts))
+
+
 @pytest.mark.parametrize("angle_deg", [0.0, 20.0, 45.0])
 def test_crop_cloud_of_an_opened_door_keeps_the_door_frame_signed_by_the_handle(angle_deg):
     """The crop cloud of the door opened as far as the expert opens it gives the policy's door frame the same

@@ -1,4 +1,4 @@
-"""The door panel's face in a cloud (pure numpy): its normal on the floor plane, and the points behind it.
+"""The door panel's face in a cloud (numpy; one numba kernel): its normal on the floor plane, and the points behind it.
 
 The policy's door frame (`lerobot_objectcentric.geometry.door_rotation_from_points`) and the env's `crop` sensing
 both fit the face this way, so they cannot disagree about where the panel is.
@@ -6,6 +6,7 @@ both fit the face this way, so they cannot disagree about where the panel is.
 
 from collections.abc import Callable
 
+import numba
 import numpy as np
 
 # Width [m] of the slab the panel-face fit keeps: above depth noise, below a handle's 8-10 cm protrusion.
@@ -36,6 +37,10 @@ FACE_SEARCH_STRIDE = 4
 _SEARCH_ANGLES = np.linspace(0.0, np.pi, FACE_DIRECTIONS, endpoint=False)
 _SEARCH_DIRECTIONS = np.column_stack([np.cos(_SEARCH_ANGLES), np.sin(_SEARCH_ANGLES)])
 _SEARCH_NORMALS = [np.array([-d[1], d[0]]) for d in _SEARCH_DIRECTIONS]  # across each direction
+_SEARCH_NORMAL_ROWS = np.array(_SEARCH_NORMALS)  # (FACE_DIRECTIONS, 2), as `_slab_count_bounds` takes them
+# Bins per slab width of the histograms that bound each direction's densest-slab count (`_slab_count_bounds`):
+# finer bins bound tighter, so fewer directions are sorted and counted exactly.
+_BOUND_BINS = 8
 # [m per m of the values' magnitude] slack on a run's span for the rounding of `value + FACE_SLAB_WIDTH`
 # (<= 2.2e-16 relative; `_densest_row`)
 _SPAN_ROUNDING = 1e-12
@@ -106,6 +111,57 @@ def _densest_row(ordered: np.ndarray) -> int:
     return int(np.argmax(counts))
 
 
+def _densest_direction(sample: np.ndarray) -> int:
+    """Index of the first of `FACE_DIRECTIONS` whose densest slab across it holds the most of the points
+    `sample` (N, 2): `_densest_row` of all directions' sorted projections, sorted and counted only for the
+    directions whose bound on the count (`_slab_count_bounds`) reaches the largest sure count of any: the
+    others hold fewer. The projections counted are numpy's, as when every direction was sorted."""
+    fewest, most = _slab_count_bounds(
+        np.ascontiguousarray(sample, dtype=np.float64), _SEARCH_NORMAL_ROWS, _BOUND_BINS
+    )
+    rows = np.flatnonzero(most >= fewest.max())
+    if len(rows) == 1:
+        return int(rows[0])
+    # One sort for the rows left (the slabs' sizes need the sorted values only, not their order).
+    ordered = np.sort(np.stack([sample @ _SEARCH_NORMALS[row] for row in rows]), axis=1)
+    return int(rows[_densest_row(ordered)])
+
+
+@numba.njit(cache=True)
+def _slab_count_bounds(sample, normals, bins):
+    """Bounds (R,), (R,) int64 on the densest slab count of each direction (R rows of `normals` (R, 2)), the
+    count of the points `sample` (N, 2) in the densest window `FACE_SLAB_WIDTH` wide of their projections.
+
+    The projections are binned `bins` to the width. `bins` - 1 consecutive bins span less than the width (by a
+    bin, far more than the rounding of a bin's index and of the projection here against numpy's), so their
+    largest sum is a count that some window holds (the sure count); a window (with its rounding) touches at
+    most `bins` + 2 consecutive bins, so their largest sum is at least its count (the bound)."""
+    rows, count = len(normals), len(sample)
+    per_metre = bins / FACE_SLAB_WIDTH
+    fewest = np.zeros(rows, dtype=np.int64)
+    most = np.zeros(rows, dtype=np.int64)
+    across = np.empty(count)
+    for r in range(rows):
+        nx, ny = normals[r, 0], normals[r, 1]
+        low, high = np.inf, -np.inf
+        for i in range(count):
+            value = sample[i, 0] * nx + sample[i, 1] * ny
+            across[i] = value
+            low, high = min(low, value), max(high, value)
+        size = int((high - low) * per_metre) + 1 if count else 0
+        histogram = np.zeros(size + bins + 2, dtype=np.int64)
+        for i in range(count):
+            histogram[int((across[i] - low) * per_metre)] += 1
+        # Running sums of the bins from each one on: `bins` - 1 of them (sure), `bins` + 2 (bound).
+        sure, bound = histogram[: bins - 1].sum(), histogram[: bins + 2].sum()
+        fewest[r], most[r] = sure, bound
+        for b in range(size):
+            sure += histogram[b + bins - 1] - histogram[b]
+            bound += histogram[b + bins + 2] - histogram[b]
+            fewest[r], most[r] = max(fewest[r], sure), max(most[r], bound)
+    return fewest, most
+
+
 def _tightest_runs(ordered: np.ndarray, run: int) -> np.ndarray:
     """Spans of every `run` + 1 consecutive sorted values along the last axis (..., N - run): where the
     narrowest is, a dense window is likely."""
@@ -172,9 +228,7 @@ def face_normal(footprint: np.ndarray, tolerance_deg: float | None = None, fit_s
     (`refine_face`, to `tolerance_deg`, on every `fit_stride`-th point).
     """
     sample = footprint[::FACE_SEARCH_STRIDE]
-    # One sort for all directions (the slabs' sizes need the sorted values only, not their order).
-    ordered = np.sort(np.stack([sample @ normal for normal in _SEARCH_NORMALS]), axis=1)
-    start = _SEARCH_DIRECTIONS[_densest_row(ordered)]
+    start = _SEARCH_DIRECTIONS[_densest_direction(sample)]
     direction = refine_face(footprint[::fit_stride], start, sign=_unsigned, tolerance_deg=tolerance_deg)
     return np.array([-direction[1], direction[0]])
 

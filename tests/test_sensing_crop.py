@@ -495,13 +495,21 @@ def test_face_cut_stops_refining_once_the_direction_settles(seed, monkeypatch):
         assert np.rad2deg(np.arccos(min(1.0, abs(estimate @ normal)))) < bound
 
 
+def window_counts(ordered: np.ndarray) -> np.ndarray:
+    """How many of the sorted values (N,) each window `FACE_SLAB_WIDTH` wide, starting at each value, holds (the
+    rule that the face search's compiled counts follow, written out)."""
+    ends = np.searchsorted(ordered, ordered + panel_face.FACE_SLAB_WIDTH, side="right")
+    return ends - np.arange(len(ordered))
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     seed=st.integers(0, 2**16), size=st.integers(1, 800), grid=st.sampled_from([None, 0.01, 0.005, 0.0025])
 )
-def test_face_search_counts_only_rows_that_can_win_and_picks_the_same_row(seed, size, grid):
-    """`_densest_row` (the pruned search of `face_normal`) is `np.argmax` of every row's densest-window count,
-    and `_densest_start` that of one row's window counts, ties included: values on a grid of the slab width (or half, a quarter of it) tie windows at their ends."""
+def test_face_search_counts_pick_the_first_densest_row_and_window(seed, size, grid):
+    """`_densest_row` (the compiled count of `face_normal`'s search) is `np.argmax` of every row's densest-window
+    count, and `_densest_start` that of one row's window counts, ties included: values on a grid of the slab
+    width (or half, a quarter of it) tie windows at their ends."""
     rng = np.random.default_rng(seed)
     rows = panel_face.FACE_DIRECTIONS
     values = rng.uniform(-1.0, 1.0, (rows, size)) * rng.uniform(0.01, 1.0, (rows, 1))
@@ -509,10 +517,10 @@ def test_face_search_counts_only_rows_that_can_win_and_picks_the_same_row(seed, 
     if grid is not None:
         values = np.round(values / grid) * grid + 2.0
     ordered = np.sort(values, axis=1)
-    expected = int(np.argmax([panel_face._window_counts(row).max() for row in ordered]))
-    assert panel_face._densest_row(ordered) == expected
+    expected = int(np.argmax([window_counts(row).max() for row in ordered]))
+    assert panel_face._densest_row(values) == expected
     for row in ordered[:4]:  # and the slab's start in one row (`densest_slab`)
-        assert panel_face._densest_start(row) == int(np.argmax(panel_face._window_counts(row)))
+        assert panel_face._densest_start(row) == int(np.argmax(window_counts(row)))
 
 
 @settings(max_examples=60, deadline=None)
@@ -534,7 +542,7 @@ def test_face_search_bounds_hold_the_exact_counts_and_pick_the_same_direction(se
         sample[members] = np.outer(sample[members] @ along, along) + np.outer(spread + rng.normal(), across)
     if grid is not None:
         sample = np.round(sample / grid) * grid + 0.3
-    counts = [panel_face._window_counts(np.sort(sample @ n)).max() for n in panel_face._SEARCH_NORMALS]
+    counts = [window_counts(np.sort(sample @ n)).max() for n in panel_face._SEARCH_NORMALS]
     fewest, most = panel_face._slab_count_bounds(
         sample, panel_face._SEARCH_NORMAL_ROWS, panel_face._BOUND_BINS
     )

@@ -1,4 +1,4 @@
-"""The door panel's face in a cloud (numpy; one numba kernel): its normal on the floor plane, and the points behind it.
+"""The door panel's face in a cloud (numpy; the slab counts compiled with numba): its normal on the floor plane, and the points behind it.
 
 The policy's door frame (`lerobot_objectcentric.geometry.door_rotation_from_points`) and the env's `crop` sensing
 both fit the face this way, so they cannot disagree about where the panel is.
@@ -41,9 +41,6 @@ _SEARCH_NORMAL_ROWS = np.array(_SEARCH_NORMALS)  # (FACE_DIRECTIONS, 2), as `_sl
 # Bins per slab width of the histograms that bound each direction's densest-slab count (`_slab_count_bounds`):
 # finer bins bound tighter, so fewer directions are sorted and counted exactly.
 _BOUND_BINS = 8
-# [m per m of the values' magnitude] slack on a run's span for the rounding of `value + FACE_SLAB_WIDTH`
-# (<= 2.2e-16 relative; `_densest_row`)
-_SPAN_ROUNDING = 1e-12
 
 
 def towards_handle(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -70,61 +67,52 @@ def densest_slab(footprint: np.ndarray, normal: np.ndarray) -> np.ndarray:
     return np.flatnonzero((across >= low) & (across <= low + FACE_SLAB_WIDTH))
 
 
-def _window_counts(ordered: np.ndarray) -> np.ndarray:
-    """How many of the sorted values (N,) each window `FACE_SLAB_WIDTH` wide, starting at each value, holds."""
-    return np.searchsorted(ordered, ordered + FACE_SLAB_WIDTH, side="right") - np.arange(len(ordered))
+@numba.njit(cache=True)
+def _densest_window(ordered):
+    """(start, count) of the densest window `FACE_SLAB_WIDTH` wide in the sorted values (N,) (N >= 1): the
+    window [v, v + FACE_SLAB_WIDTH] from each value v holds the values up to the first one above its end, found
+    by a pointer that only moves on (the ends grow with v); the first of the windows that hold the most, which
+    starts at the first of its equal values, as the window from an equal value later on holds fewer."""
+    start, best, end = 0, 0, 0
+    for i in range(len(ordered)):
+        limit = ordered[i] + FACE_SLAB_WIDTH
+        end = max(end, i)
+        while end < len(ordered) and ordered[end] <= limit:
+            end += 1
+        if end - i > best:
+            start, best = i, end - i
+    return start, best
 
 
 def _densest_start(ordered: np.ndarray) -> int:
-    """Index of the first value of the densest window in the sorted values (N,): the first of its equal
-    values, as the window from an equal value later on holds fewer.
-
-    `np.argmax(_window_counts(ordered))`, counted only from the values that can start a window as full as a
-    likely one (from the tightest run of an eighth of the values, `_tightest_runs`): a window from any other
-    value holds fewer (`_fits`)."""
-    run = len(ordered) // 8
-    if run < 1:
-        return int(np.argmax(_window_counts(ordered)))
-    guess = int(np.argmin(_tightest_runs(ordered, run)))
-    best = int(np.searchsorted(ordered, ordered[guess] + FACE_SLAB_WIDTH, side="right")) - guess
-    if best < 2:
-        return int(np.argmax(_window_counts(ordered)))
-    starts = np.flatnonzero(_fits(ordered, best))
-    counts = np.searchsorted(ordered, ordered[starts] + FACE_SLAB_WIDTH, side="right") - starts
-    return int(starts[np.argmax(counts)])
+    """Index of the first value of the densest window in the sorted values (N,) (`_densest_window`)."""
+    return int(_densest_window(ordered)[0])
 
 
-def _densest_row(ordered: np.ndarray) -> int:
-    """Index of the first row of sorted values (R, N) whose densest window `FACE_SLAB_WIDTH` wide holds the most
-    values: `np.argmax` of the rows' `_window_counts` maxima, counted only on the rows that can reach the count
-    of a likely row (the one with the tightest run of an eighth of its values, `_tightest_runs`): the rows with
-    a run of that many values inside the width (`_fits`)."""
-    run = ordered.shape[1] // 8
-    if run < 1:
-        return int(np.argmax([_window_counts(row).max() for row in ordered]))
-    guess = int(np.argmin(_tightest_runs(ordered, run).min(axis=1)))
-    best = int(_window_counts(ordered[guess]).max())
-    reach = _fits(ordered, best).any(axis=1) if best > 1 else np.ones(len(ordered), dtype=bool)
-    reach[guess] = True
-    counts = np.full(len(ordered), -1)
-    counts[reach] = [_window_counts(row).max() for row in ordered[reach]]
-    return int(np.argmax(counts))
+@numba.njit(cache=True)
+def _densest_row(values):
+    """Index of the first row of values (R, N) whose densest window `FACE_SLAB_WIDTH` wide holds the most of
+    them (each row sorted, then `_densest_window`)."""
+    row, best = 0, -1
+    for r in range(len(values)):
+        count = _densest_window(np.sort(values[r]))[1]
+        if count > best:
+            row, best = r, count
+    return row
 
 
 def _densest_direction(sample: np.ndarray) -> int:
     """Index of the first of `FACE_DIRECTIONS` whose densest slab across it holds the most of the points
-    `sample` (N, 2): `_densest_row` of all directions' sorted projections, sorted and counted only for the
-    directions whose bound on the count (`_slab_count_bounds`) reaches the largest sure count of any: the
-    others hold fewer. The projections counted are numpy's, as when every direction was sorted."""
+    `sample` (N, 2): `_densest_row` of all directions' projections, counted only for the directions whose
+    bound on the count (`_slab_count_bounds`) reaches the largest sure count of any: the others hold fewer.
+    The projections counted are numpy's (`sample @ normal`), as when every direction was counted."""
     fewest, most = _slab_count_bounds(
         np.ascontiguousarray(sample, dtype=np.float64), _SEARCH_NORMAL_ROWS, _BOUND_BINS
     )
     rows = np.flatnonzero(most >= fewest.max())
     if len(rows) == 1:
         return int(rows[0])
-    # One sort for the rows left (the slabs' sizes need the sorted values only, not their order).
-    ordered = np.sort(np.stack([sample @ _SEARCH_NORMALS[row] for row in rows]), axis=1)
-    return int(rows[_densest_row(ordered)])
+    return int(rows[_densest_row(np.stack([sample @ _SEARCH_NORMALS[row] for row in rows]))])
 
 
 @numba.njit(cache=True)
@@ -160,22 +148,6 @@ def _slab_count_bounds(sample, normals, bins):
             bound += histogram[b + bins + 2] - histogram[b]
             fewest[r], most[r] = max(fewest[r], sure), max(most[r], bound)
     return fewest, most
-
-
-def _tightest_runs(ordered: np.ndarray, run: int) -> np.ndarray:
-    """Spans of every `run` + 1 consecutive sorted values along the last axis (..., N - run): where the
-    narrowest is, a dense window is likely."""
-    return ordered[..., run:] - ordered[..., :-run]
-
-
-def _fits(ordered: np.ndarray, count: int) -> np.ndarray:
-    """(..., N - count + 1) bool along the last axis of sorted values: whether the `count` consecutive values
-    from each one span at most `FACE_SLAB_WIDTH` (with slack for the rounding of `value + FACE_SLAB_WIDTH`),
-    i.e. can all lie in one window. A window holding `count` values starts at one of these: where none fits,
-    every window holds fewer."""
-    slack = _SPAN_ROUNDING * (1.0 + np.abs(ordered[..., [0, -1]]).max())
-    size = ordered.shape[-1]
-    return ordered[..., count - 1 :] - ordered[..., : size - count + 1] <= FACE_SLAB_WIDTH + slack
 
 
 def _unsigned(_points: np.ndarray, normal: np.ndarray) -> np.ndarray:

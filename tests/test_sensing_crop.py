@@ -230,6 +230,24 @@ def test_crop_cloud_has_no_arm_pixel_and_keeps_the_door(robot):
     env.close()
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_points_in_box_are_the_points_in_box_mask(dtype):
+    """The crop's compiled first cut keeps what `in_box` keeps, in order and dtype: points on the box's faces
+    (on a grid of its corners), NaN coordinates, empty and all-inside clouds."""
+    rng = np.random.default_rng(0)
+    low, high = np.array([0.1, -0.4, 0.03]), np.array([0.9, 0.35, 1.3])
+    for size in (0, 1, 7, 5000):
+        points = rng.uniform(-0.5, 1.5, (size, 3))
+        rows, axes = np.nonzero(rng.random((size, 3)) < 0.2)  # these coordinates on a face of the box
+        points[rows, axes] = np.where(rng.random(len(rows)) < 0.5, low[axes], high[axes])
+        points[rng.random((size, 3)) < 0.01] = np.nan
+        points = points.astype(dtype)
+        for box in ((low, high), (np.full(3, -1.0), np.full(3, 2.0))):
+            kept = sensing.points_in_box(points, *box)
+            expected = points[sensing.in_box(points, *box)]
+            assert kept.dtype == expected.dtype and np.array_equal(kept, expected)
+
+
 def test_isolated_points_are_the_points_alone_in_their_radius():
     grid = np.stack(np.meshgrid(np.arange(0.0, 0.3, 0.01), np.arange(0.0, 0.3, 0.01), [0.0]), -1).reshape(
         -1, 3

@@ -1,4 +1,4 @@
-"""From a depth image to the observation's point clouds and the contact label (numpy; one numba kernel).
+"""From a depth image to the observation's point clouds and the contact label (numpy; two numba kernels).
 
 One implementation for the simulator and a real camera: the env deprojects its rendered depth with
 `deproject` (a MuJoCo camera's intrinsics from `mujoco_intrinsics`), and `cloud_source="crop"` makes the
@@ -150,6 +150,30 @@ def in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     return (x >= low[0]) & (x <= high[0]) & (y >= low[1]) & (y <= high[1]) & (z >= low[2]) & (z <= high[2])
 
 
+def points_in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """`points[in_box(points, low, high)]` (N, 3) -> (M, 3), same dtype and order, in one compiled pass
+    (`_points_in_box`): the crop's first cut of every deprojected pixel, the floor's too (~4 x faster)."""
+    points = np.ascontiguousarray(points).reshape(-1, 3)
+    return _points_in_box(points, np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64))
+
+
+@numba.njit(cache=True)
+def _points_in_box(points, low, high):
+    """`points_in_box`: each point's coordinates compared with the box's as `in_box` does, then the points
+    inside copied in order."""
+    inside = np.empty(len(points), dtype=np.bool_)
+    for i in range(len(points)):
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        inside[i] = low[0] <= x <= high[0] and low[1] <= y <= high[1] and low[2] <= z <= high[2]
+    kept = np.empty((inside.sum(), 3), dtype=points.dtype)
+    row = 0
+    for i in range(len(points)):
+        if inside[i]:
+            kept[row] = points[i]
+            row += 1
+    return kept
+
+
 def validate_behind_face(depth: float | None) -> float | None:
     """`crop_behind_face` checked: > 0 [m], or None (no cut)."""
     if depth is not None and not (np.isfinite(depth) and depth > 0):
@@ -237,7 +261,7 @@ def crop_door_points(
     (3,) (`panel_face.points_behind_face`: the door frame behind an opened panel; None keeps them), less those
     with no other point within `isolated_radius` [m] (`isolated_points`: stray depth samples; None keeps
     them). Whatever else is in the box (the door frame in the panel's plane) stays."""
-    points = points[in_box(points, box_low, box_high)]
+    points = points_in_box(points, box_low, box_high)
     points = points[~is_robot(points)]
     if behind_face is not None:
         points = points[~points_behind_face(points, camera_position, behind_face)]

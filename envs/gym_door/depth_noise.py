@@ -108,33 +108,11 @@ class StereoDepthNoise:
     def hole_probability(self, depth: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
         """(H, W) probability in [0, 1] that each pixel is a hole (all causes but noise; see `apply`)."""
         z = _float64(depth)
-        return _hole_probability(z, *self._hole_arguments(intrinsics, z.shape))
-
-    def apply(self, depth: np.ndarray, intrinsics: Intrinsics, rng: np.random.Generator) -> np.ndarray:
-        """A noisy copy of the exact depth image (H, W) [m] along the optical axis: float32, holes are 0.
-
-        Draws, in this order: one uniform per pixel (holes), one normal per pixel (depth error). The holes are
-        `hole_probability`'s, each pixel's computed where its noisy depth is (no probability image).
-        """
-        depth = _float64(depth)
-        uniform = rng.random(depth.shape)
-        normal = rng.standard_normal(depth.shape)
-        sigma_per_z2 = self.subpixel / (self.native_focal_px * self.baseline)
-        return _noisy(
-            depth,
-            uniform,
-            normal,
-            sigma_per_z2,
-            self.depth_unit,
-            *self._hole_arguments(intrinsics, depth.shape),
-        )
-
-    def _hole_arguments(self, intrinsics: Intrinsics, shape: tuple[int, int]) -> tuple:
-        """The arguments of the compiled hole probability after the depth image (`_hole_probability`)."""
-        return (
+        return _hole_probability(
+            z,
             intrinsics.fx,
             intrinsics.fy,
-            *_ray_terms(intrinsics, shape),
+            *_ray_terms(intrinsics, z.shape),
             intrinsics.fx * self.baseline,
             self.edge_jump,
             min(1.0, self.edge_band_px * intrinsics.fx / self.native_focal_px),
@@ -143,6 +121,24 @@ class StereoDepthNoise:
             self.grazing_end_deg,
             self.min_depth,
             self.max_depth,
+        )
+
+    def apply(self, depth: np.ndarray, intrinsics: Intrinsics, rng: np.random.Generator) -> np.ndarray:
+        """A noisy copy of the exact depth image (H, W) [m] along the optical axis: float32, holes are 0.
+
+        Draws, in this order: one uniform per pixel (holes), one normal per pixel (depth error).
+        """
+        depth = _float64(depth)
+        uniform = rng.random(depth.shape)
+        probability = self.hole_probability(depth, intrinsics)
+        normal = rng.standard_normal(depth.shape)
+        return _noisy(
+            depth,
+            uniform,
+            probability,
+            normal,
+            self.subpixel / (self.native_focal_px * self.baseline),
+            self.depth_unit,
         )
 
 
@@ -229,23 +225,6 @@ def _incidence_cosine(z, fx, fy, a, b, ray_norm):
 
 
 @numba.njit(cache=True)
-def _probability_at(depth, occluded, cosine, edge, edge_band, steep_below, start_deg, end_deg, low, high):
-    """`StereoDepthNoise.hole_probability` of one pixel of depth `depth`, given whether it is `occluded`, its
-    incidence's `cosine` and whether it is at a depth `edge`: 1 where occluded or out of [low, high]; else
-    1 - (1 - grazing) (1 - edge), grazing the incidence's ramp from `start_deg` to `end_deg` (where its cosine
-    is below `steep_below`) and edge `edge_band` at a depth edge."""
-    if occluded or depth < low or depth > high:
-        return 1.0
-    grazing = 0.0
-    if cosine < steep_below:
-        ramp = (np.rad2deg(np.arccos(cosine)) - start_deg) / (end_deg - start_deg)
-        grazing = min(max(ramp, 0.0), 1.0)
-    if cosine < steep_below or edge:
-        return 1.0 - (1.0 - grazing) * (1.0 - (edge_band if edge else 0.0))
-    return 0.0
-
-
-@numba.njit(cache=True)
 def _hole_probability(
     z,
     fx,
@@ -262,74 +241,42 @@ def _hole_probability(
     low,
     high,
 ):
-    """`StereoDepthNoise.hole_probability` of a float64 depth (H, W), pixel by pixel (`_probability_at`)."""
+    """`StereoDepthNoise.hole_probability` of a float64 depth (H, W): 1 where occluded or out of
+    [low, high]; else 1 - (1 - grazing) (1 - edge), grazing the incidence's ramp from `start_deg` to `end_deg`
+    (where its cosine is below `steep_below`) and edge `edge_band` at a depth edge."""
     probability = _incidence_cosine(z, fx, fy, a, b, ray_norm)  # overwritten pixel by pixel
     edges = _edges(z, edge_jump)
     occluded = _occluded(z, focal_baseline)
     height, width = z.shape
     for v in range(height):
         for u in range(width):
-            probability[v, u] = _probability_at(
-                z[v, u],
-                occluded[v, u],
-                probability[v, u],
-                edges[v, u],
-                edge_band,
-                steep_below,
-                start_deg,
-                end_deg,
-                low,
-                high,
-            )
+            depth = z[v, u]
+            if occluded[v, u] or depth < low or depth > high:
+                probability[v, u] = 1.0
+                continue
+            cosine = probability[v, u]
+            grazing = 0.0
+            if cosine < steep_below:
+                ramp = (np.rad2deg(np.arccos(cosine)) - start_deg) / (end_deg - start_deg)
+                grazing = min(max(ramp, 0.0), 1.0)
+            if cosine < steep_below or edges[v, u]:
+                probability[v, u] = 1.0 - (1.0 - grazing) * (1.0 - (edge_band if edges[v, u] else 0.0))
+            else:
+                probability[v, u] = 0.0
     return probability
 
 
 @numba.njit(cache=True)
-def _noisy(
-    depth,
-    uniform,
-    normal,
-    sigma_per_z2,
-    unit,
-    fx,
-    fy,
-    a,
-    b,
-    ray_norm,
-    focal_baseline,
-    edge_jump,
-    edge_band,
-    steep_below,
-    start_deg,
-    end_deg,
-    low,
-    high,
-):
+def _noisy(depth, uniform, probability, normal, sigma_per_z2, unit):
     """`StereoDepthNoise.apply`'s image from its draws: z + sigma(z) * normal rounded to `unit`, 0 where
-    uniform < the hole probability (`_hole_probability`'s, pixel by pixel in the same pass) or the noisy depth
-    is not above 0; float32."""
-    cosine = _incidence_cosine(depth, fx, fy, a, b, ray_norm)
-    edges = _edges(depth, edge_jump)
-    occluded = _occluded(depth, focal_baseline)
+    uniform < probability or the noisy depth is not above 0; float32."""
     height, width = depth.shape
     noisy = np.empty((height, width), dtype=np.float32)
     for v in range(height):
         for u in range(width):
             z = depth[v, u]
-            probability = _probability_at(
-                z,
-                occluded[v, u],
-                cosine[v, u],
-                edges[v, u],
-                edge_band,
-                steep_below,
-                start_deg,
-                end_deg,
-                low,
-                high,
-            )
             value = np.rint((z * z * sigma_per_z2 * normal[v, u] + z) / unit) * unit
-            hole = uniform[v, u] < probability or value <= 0.0
+            hole = uniform[v, u] < probability[v, u] or value <= 0.0
             noisy[v, u] = 0.0 if hole else value
     return noisy
 

@@ -543,9 +543,12 @@ def test_face_search_counts_pick_the_first_densest_row_and_window(seed, size, gr
 
 @settings(max_examples=60, deadline=None)
 @given(
-    seed=st.integers(0, 2**16), size=st.integers(1, 800), grid=st.sampled_from([None, 0.01, 0.005, 0.0025])
+    seed=st.integers(0, 2**16),
+    size=st.integers(1, 800),
+    grid=st.sampled_from([None, 0.01, 0.005, 0.0025]),
+    far=st.booleans(),
 )
-def test_face_search_bounds_hold_the_exact_counts_and_pick_the_same_direction(seed, size, grid):
+def test_face_search_bounds_hold_the_exact_counts_and_pick_the_same_direction(seed, size, grid, far):
     """The face search's compiled bounds (`_slab_count_bounds`) hold every direction's densest-slab count
     between them (the count written out: sort numpy's projections, count each window), and the search that sorts
     only the directions they leave (`_densest_direction`) picks the first direction of the most points, as
@@ -560,11 +563,15 @@ def test_face_search_bounds_hold_the_exact_counts_and_pick_the_same_direction(se
         sample[members] = np.outer(sample[members] @ along, along) + np.outer(spread + rng.normal(), across)
     if grid is not None:
         sample = np.round(sample / grid) * grid + 0.3
+    far = far and size > 1
+    if far:  # a point 2 km off the others: too wide a histogram, no bounds (every direction counted)
+        sample[0] = 2000.0
     counts = [window_counts(np.sort(sample @ n)).max() for n in panel_face._SEARCH_NORMALS]
     fewest, most = panel_face._slab_count_bounds(
         sample, panel_face._SEARCH_NORMAL_ROWS, panel_face._BOUND_BINS
     )
     assert (fewest <= counts).all() and (counts <= most).all()
+    assert not far or (fewest == 0).all()
     assert panel_face._densest_direction(sample) == int(np.argmax(counts))
 
 

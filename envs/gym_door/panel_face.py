@@ -1,4 +1,4 @@
-"""The door panel's face in a cloud (numpy; the slab counts compiled with numba): its normal on the floor plane, and the points behind it.
+"""The door panel's face in a cloud (numpy and numba): its normal on the floor plane, and the points behind it.
 
 The policy's door frame (`lerobot_objectcentric.geometry.door_rotation_from_points`) and the env's `crop` sensing
 both fit the face this way, so they cannot disagree about where the panel is.
@@ -41,6 +41,7 @@ _SEARCH_NORMAL_ROWS = np.array(_SEARCH_NORMALS)  # (FACE_DIRECTIONS, 2), as `_sl
 # Bins per slab width of the histograms that bound each direction's densest-slab count (`_slab_count_bounds`):
 # finer bins bound tighter, so fewer directions are sorted and counted exactly.
 _BOUND_BINS = 8
+_MAX_BOUND_BINS = 1 << 20  # bins of one histogram at most (8 MB; 1.3 km of values)
 
 
 def towards_handle(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -123,11 +124,15 @@ def _slab_count_bounds(sample, normals, bins):
     The projections are binned `bins` to the width. `bins` - 1 consecutive bins span less than the width (by a
     bin, far more than the rounding of a bin's index and of the projection here against numpy's), so their
     largest sum is a count that some window holds (the sure count); a window (with its rounding) touches at
-    most `bins` + 2 consecutive bins, so their largest sum is at least its count (the bound)."""
+    most `bins` + 2 consecutive bins, so their largest sum is at least its count (the bound). With a value not
+    finite, or spread over more than `_MAX_BOUND_BINS` bins, the bounds are 0 and N: every direction is counted.
+    """
     rows, count = len(normals), len(sample)
     per_metre = bins / FACE_SLAB_WIDTH
     fewest = np.zeros(rows, dtype=np.int64)
-    most = np.zeros(rows, dtype=np.int64)
+    most = np.full(rows, count, dtype=np.int64)
+    if count == 0 or not np.isfinite(sample).all():
+        return fewest, most
     across = np.empty(count)
     for r in range(rows):
         nx, ny = normals[r, 0], normals[r, 1]
@@ -136,7 +141,9 @@ def _slab_count_bounds(sample, normals, bins):
             value = sample[i, 0] * nx + sample[i, 1] * ny
             across[i] = value
             low, high = min(low, value), max(high, value)
-        size = int((high - low) * per_metre) + 1 if count else 0
+        if (high - low) * per_metre >= _MAX_BOUND_BINS:
+            return np.zeros(rows, dtype=np.int64), np.full(rows, count, dtype=np.int64)
+        size = int((high - low) * per_metre) + 1
         histogram = np.zeros(size + bins + 2, dtype=np.int64)
         for i in range(count):
             histogram[int((across[i] - low) * per_metre)] += 1

@@ -230,6 +230,29 @@ def test_crop_cloud_has_no_arm_pixel_and_keeps_the_door(robot):
     env.close()
 
 
+def test_at_or_above_keeps_every_pixel_whose_point_is_at_or_above_the_height():
+    """The pixels that `at_or_above` keeps are those whose deprojected point (`deproject`) lies at or above the
+    height, and those less than a micrometre below it: random camera poses looking down at a floor and heights
+    through it."""
+    rng = np.random.default_rng(0)
+    intrinsics, split = sensing.mujoco_intrinsics(58.0, 48, 64), 0
+    for _ in range(50):
+        cam_pos = np.array([rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(0.5, 2.0)])
+        yaw, pitch = rng.uniform(-np.pi, np.pi), rng.uniform(0.2, 1.4)  # the optical axis below the horizon
+        axis = np.array([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), -np.sin(pitch)])
+        right = np.cross(axis, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        cam_rot = np.column_stack([right, np.cross(axis, right), axis])  # optical x right, y down, z forward
+        depth = rng.uniform(0.2, 4.0, (48, 64))
+        depth[rng.random(depth.shape) < 0.1] = 0.0  # holes
+        height = rng.uniform(-0.5, 1.0)
+        z = sensing.deproject(depth, intrinsics, cam_pos, cam_rot)[:, 2].reshape(depth.shape)
+        kept = sensing.at_or_above(depth, intrinsics, cam_pos, cam_rot, height)
+        assert kept[z >= height].all() and not kept[z < height - 2 * sensing._HEIGHT_SLACK].any()
+        split += 0 < kept.sum() < kept.size
+    assert split > 10  # images that the height cuts through
+
+
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 def test_points_in_box_are_the_points_in_box_mask(dtype):
     """The crop's compiled first cut keeps what `in_box` keeps, in order and dtype: points on the box's faces

@@ -415,6 +415,16 @@ class DoorEnv(gym.Env):
         if self.depth_noise is not None:
             depth = self.depth_noise.apply(depth, self._intrinsics(), self.np_random)
             drawn &= depth > 0  # the camera's holes
+            if (
+                self.self_filter is not None
+            ):  # below the crop box's floor (and the scene box's, at or above it)
+                drawn &= sensing.at_or_above(
+                    depth,
+                    self._intrinsics(),
+                    self.data.cam_xpos[self._camera_id],
+                    sensing.optical_rotation(self.data.cam_xmat[self._camera_id].reshape(3, 3)),
+                    self.crop_box_low[2],
+                )
         points = sensing.depth_to_points(
             depth,
             self.model.cam_fovy[self._camera_id],

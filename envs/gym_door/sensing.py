@@ -35,6 +35,9 @@ CROP_BOX_HIGH = np.array([1.05, 0.52, 1.05])
 # thickest panel of the knob ranges (2.4 cm) plus depth noise, thinner than the 5 cm tail that signs the door
 # frame's normal (`panel_face.MIN_HANDLE_TAIL`), so what stays behind the face can never flip it.
 BEHIND_FACE_DEPTH = 0.04
+# [m] `at_or_above` keeps the pixels whose point lies this far below the height too: far above the rounding of
+# `deproject` against its per-pixel product (~1e-15 m), far below anything a cloud could see.
+_HEIGHT_SLACK = 1e-6
 # [m] `crop_isolated_radius`: a crop point with no other point this close is dropped. Depth noise puts a few
 # points beyond the fixed margins, 3.6-4.3 sigma of the D435 model towards the camera: off the arm's base
 # past the self-filter's 2 cm, off the floor above the 3 cm cut. Alone, 30-60 cm from the door, such a point
@@ -101,6 +104,27 @@ def deproject(
     x = (cols - intrinsics.cx) * z / intrinsics.fx
     y = (rows - intrinsics.cy) * z / intrinsics.fy
     return np.stack([x, y, z], axis=-1) @ np.asarray(cam_rot).T + np.asarray(cam_pos)
+
+
+def at_or_above(
+    depth: np.ndarray, intrinsics: Intrinsics, cam_pos: np.ndarray, cam_rot: np.ndarray, height: float
+) -> np.ndarray:
+    """(H, W) bool: the pixels whose deprojected point (`deproject`, same arguments) lies at or above `height`
+    [m] in the base frame, or within `_HEIGHT_SLACK` below it (the rounding of `deproject`'s matrix product
+    against this per-pixel product, ~1e-15 m). A crop with depth noise deprojects the floor; none of its
+    points below the crop box's floor can enter a cloud, so they need no deprojection."""
+    rows, cols = _ray_columns(intrinsics, depth.shape)
+    rot = np.asarray(cam_rot)
+    # Base-frame z of a pixel's point per metre of depth (the optical frame's ray (a, b, 1) rotated).
+    rise = rot[2, 0] * cols + rot[2, 1] * rows + rot[2, 2]
+    return depth * rise >= height - cam_pos[2] - _HEIGHT_SLACK
+
+
+def _ray_columns(intrinsics: Intrinsics, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The optical rays' (a, b) of an image of `shape` (H, W): b (H, 1), a (W,), as `deproject` makes them."""
+    return ((np.arange(shape[0]) - intrinsics.cy) / intrinsics.fy)[:, None], (
+        np.arange(shape[1]) - intrinsics.cx
+    ) / intrinsics.fx
 
 
 def depth_to_points(

@@ -559,7 +559,7 @@ def test_face_search_counts_pick_the_first_densest_row_and_window(seed, size, gr
         values = np.round(values / grid) * grid + 2.0
     ordered = np.sort(values, axis=1)
     expected = int(np.argmax([window_counts(row).max() for row in ordered]))
-    assert panel_face._densest_row(values) == expected
+    assert panel_face._densest_row(ordered) == expected
     for row in ordered[:4]:  # and the slab's start in one row (`densest_slab`)
         assert panel_face._densest_start(row) == int(np.argmax(window_counts(row)))
 

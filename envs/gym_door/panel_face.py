@@ -91,12 +91,12 @@ def _densest_start(ordered: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
-def _densest_row(values):
-    """Index of the first row of values (R, N) whose densest window `FACE_SLAB_WIDTH` wide holds the most of
-    them (each row sorted, then `_densest_window`)."""
+def _densest_row(ordered):
+    """Index of the first row of sorted values (R, N) whose densest window `FACE_SLAB_WIDTH` wide holds the
+    most of them (`_densest_window`)."""
     row, best = 0, -1
-    for r in range(len(values)):
-        count = _densest_window(np.sort(values[r]))[1]
+    for r in range(len(ordered)):
+        count = _densest_window(ordered[r])[1]
         if count > best:
             row, best = r, count
     return row
@@ -113,7 +113,8 @@ def _densest_direction(sample: np.ndarray) -> int:
     rows = np.flatnonzero(most >= fewest.max())
     if len(rows) == 1:
         return int(rows[0])
-    return int(rows[_densest_row(np.stack([sample @ _SEARCH_NORMALS[row] for row in rows]))])
+    # One sort for the rows left (the slabs' sizes need the sorted values only, not their order).
+    return int(rows[_densest_row(np.sort(np.stack([sample @ _SEARCH_NORMALS[row] for row in rows]), axis=1))])
 
 
 @numba.njit(cache=True)
@@ -131,7 +132,10 @@ def _slab_count_bounds(sample, normals, bins):
     per_metre = bins / FACE_SLAB_WIDTH
     fewest = np.zeros(rows, dtype=np.int64)
     most = np.full(rows, count, dtype=np.int64)
-    if count == 0 or not np.isfinite(sample).all():
+    for i in range(count):
+        if not (np.isfinite(sample[i, 0]) and np.isfinite(sample[i, 1])):
+            return fewest, most
+    if count == 0:
         return fewest, most
     across = np.empty(count)
     for r in range(rows):
@@ -148,7 +152,11 @@ def _slab_count_bounds(sample, normals, bins):
         for i in range(count):
             histogram[int((across[i] - low) * per_metre)] += 1
         # Running sums of the bins from each one on: `bins` - 1 of them (sure), `bins` + 2 (bound).
-        sure, bound = histogram[: bins - 1].sum(), histogram[: bins + 2].sum()
+        sure, bound = 0, 0
+        for b in range(bins + 2):
+            bound += histogram[b]
+            if b < bins - 1:
+                sure += histogram[b]
         fewest[r], most[r] = sure, bound
         for b in range(size):
             sure += histogram[b + bins - 1] - histogram[b]

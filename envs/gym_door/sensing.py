@@ -186,14 +186,16 @@ def _points_in_box(points, low, high):
     """`points_in_box`: each point's coordinates compared with the box's as `in_box` does, then the points
     inside copied in order."""
     inside = np.empty(len(points), dtype=np.bool_)
+    count = 0
     for i in range(len(points)):
         x, y, z = points[i, 0], points[i, 1], points[i, 2]
         inside[i] = low[0] <= x <= high[0] and low[1] <= y <= high[1] and low[2] <= z <= high[2]
-    kept = np.empty((inside.sum(), 3), dtype=points.dtype)
+        count += inside[i]
+    kept = np.empty((count, 3), dtype=points.dtype)
     row = 0
     for i in range(len(points)):
         if inside[i]:
-            kept[row] = points[i]
+            kept[row, 0], kept[row, 1], kept[row, 2] = points[i, 0], points[i, 1], points[i, 2]
             row += 1
     return kept
 

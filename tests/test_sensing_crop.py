@@ -230,6 +230,47 @@ def test_crop_cloud_has_no_arm_pixel_and_keeps_the_door(robot):
     env.close()
 
 
+def test_at_or_above_keeps_every_pixel_whose_point_is_at_or_above_the_height():
+    """The pixels that `at_or_above` keeps are those whose deprojected point (`deproject`) lies at or above the
+    height, and those less than a micrometre below it: random camera poses looking down at a floor and heights
+    through it."""
+    rng = np.random.default_rng(0)
+    intrinsics, split = sensing.mujoco_intrinsics(58.0, 48, 64), 0
+    for _ in range(50):
+        cam_pos = np.array([rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(0.5, 2.0)])
+        yaw, pitch = rng.uniform(-np.pi, np.pi), rng.uniform(0.2, 1.4)  # the optical axis below the horizon
+        axis = np.array([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), -np.sin(pitch)])
+        right = np.cross(axis, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        cam_rot = np.column_stack([right, np.cross(axis, right), axis])  # optical x right, y down, z forward
+        depth = rng.uniform(0.2, 4.0, (48, 64))
+        depth[rng.random(depth.shape) < 0.1] = 0.0  # holes
+        height = rng.uniform(-0.5, 1.0)
+        z = sensing.deproject(depth, intrinsics, cam_pos, cam_rot)[:, 2].reshape(depth.shape)
+        kept = sensing.at_or_above(depth, intrinsics, cam_pos, cam_rot, height)
+        assert kept[z >= height].all() and not kept[z < height - 2 * sensing._HEIGHT_SLACK].any()
+        split += 0 < kept.sum() < kept.size
+    assert split > 10  # images that the height cuts through
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_points_in_box_are_the_points_in_box_mask(dtype):
+    """The crop's compiled first cut keeps what `in_box` keeps, in order and dtype: points on the box's faces
+    (on a grid of its corners), NaN coordinates, empty and all-inside clouds."""
+    rng = np.random.default_rng(0)
+    low, high = np.array([0.1, -0.4, 0.03]), np.array([0.9, 0.35, 1.3])
+    for size in (0, 1, 7, 5000):
+        points = rng.uniform(-0.5, 1.5, (size, 3))
+        rows, axes = np.nonzero(rng.random((size, 3)) < 0.2)  # these coordinates on a face of the box
+        points[rows, axes] = np.where(rng.random(len(rows)) < 0.5, low[axes], high[axes])
+        points[rng.random((size, 3)) < 0.01] = np.nan
+        points = points.astype(dtype)
+        for box in ((low, high), (np.full(3, -1.0), np.full(3, 2.0))):
+            kept = sensing.points_in_box(points, *box)
+            expected = points[sensing.in_box(points, *box)]
+            assert kept.dtype == expected.dtype and np.array_equal(kept, expected)
+
+
 def test_isolated_points_are_the_points_alone_in_their_radius():
     grid = np.stack(np.meshgrid(np.arange(0.0, 0.3, 0.01), np.arange(0.0, 0.3, 0.01), [0.0]), -1).reshape(
         -1, 3
@@ -495,13 +536,21 @@ def test_face_cut_stops_refining_once_the_direction_settles(seed, monkeypatch):
         assert np.rad2deg(np.arccos(min(1.0, abs(estimate @ normal)))) < bound
 
 
+def window_counts(ordered: np.ndarray) -> np.ndarray:
+    """How many of the sorted values (N,) each window `FACE_SLAB_WIDTH` wide, starting at each value, holds (the
+    rule that the face search's compiled counts follow, written out)."""
+    ends = np.searchsorted(ordered, ordered + panel_face.FACE_SLAB_WIDTH, side="right")
+    return ends - np.arange(len(ordered))
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     seed=st.integers(0, 2**16), size=st.integers(1, 800), grid=st.sampled_from([None, 0.01, 0.005, 0.0025])
 )
-def test_face_search_counts_only_rows_that_can_win_and_picks_the_same_row(seed, size, grid):
-    """`_densest_row` (the pruned search of `face_normal`) is `np.argmax` of every row's densest-window count,
-    and `_densest_start` that of one row's window counts, ties included: values on a grid of the slab width (or half, a quarter of it) tie windows at their ends."""
+def test_face_search_counts_pick_the_first_densest_row_and_window(seed, size, grid):
+    """`_densest_row` (the compiled count of `face_normal`'s search) is `np.argmax` of every row's densest-window
+    count, and `_densest_start` that of one row's window counts, ties included: values on a grid of the slab
+    width (or half, a quarter of it) tie windows at their ends."""
     rng = np.random.default_rng(seed)
     rows = panel_face.FACE_DIRECTIONS
     values = rng.uniform(-1.0, 1.0, (rows, size)) * rng.uniform(0.01, 1.0, (rows, 1))
@@ -509,10 +558,44 @@ def test_face_search_counts_only_rows_that_can_win_and_picks_the_same_row(seed, 
     if grid is not None:
         values = np.round(values / grid) * grid + 2.0
     ordered = np.sort(values, axis=1)
-    expected = int(np.argmax([panel_face._window_counts(row).max() for row in ordered]))
+    expected = int(np.argmax([window_counts(row).max() for row in ordered]))
     assert panel_face._densest_row(ordered) == expected
     for row in ordered[:4]:  # and the slab's start in one row (`densest_slab`)
-        assert panel_face._densest_start(row) == int(np.argmax(panel_face._window_counts(row)))
+        assert panel_face._densest_start(row) == int(np.argmax(window_counts(row)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    size=st.integers(1, 800),
+    grid=st.sampled_from([None, 0.01, 0.005, 0.0025]),
+    far=st.booleans(),
+)
+def test_face_search_bounds_hold_the_exact_counts_and_pick_the_same_direction(seed, size, grid, far):
+    """The face search's compiled bounds (`_slab_count_bounds`) hold every direction's densest-slab count
+    between them (the count written out: sort numpy's projections, count each window), and the search that sorts
+    only the directions they leave (`_densest_direction`) picks the first direction of the most points, as
+    counting every direction does. Footprints of a few faces (one direction holds many points) or of scattered
+    points, on a grid of the slab width (or half, a quarter of it) where windows tie at their ends."""
+    rng = np.random.default_rng(seed)
+    sample = rng.uniform(-1.0, 1.0, (size, 2)) * rng.uniform(0.05, 1.5)
+    for _ in range(rng.integers(0, 3)):  # faces: points along a line, a few mm across it
+        angle, members = rng.uniform(0.0, np.pi), rng.random(size) < 0.4
+        along, across = np.array([np.cos(angle), np.sin(angle)]), np.array([-np.sin(angle), np.cos(angle)])
+        spread = rng.normal(0.0, rng.uniform(0.0, 0.006), members.sum())
+        sample[members] = np.outer(sample[members] @ along, along) + np.outer(spread + rng.normal(), across)
+    if grid is not None:
+        sample = np.round(sample / grid) * grid + 0.3
+    far = far and size > 1
+    if far:  # a point 2 km off the others: too wide a histogram, no bounds (every direction counted)
+        sample[0] = 2000.0
+    counts = [window_counts(np.sort(sample @ n)).max() for n in panel_face._SEARCH_NORMALS]
+    fewest, most = panel_face._slab_count_bounds(
+        sample, panel_face._SEARCH_NORMAL_ROWS, panel_face._BOUND_BINS
+    )
+    assert (fewest <= counts).all() and (counts <= most).all()
+    assert not far or (fewest == 0).all()
+    assert panel_face._densest_direction(sample) == int(np.argmax(counts))
 
 
 @pytest.mark.parametrize("angle_deg", [0.0, 20.0, 45.0])

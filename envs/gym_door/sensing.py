@@ -1,4 +1,4 @@
-"""From a depth image to the observation's point clouds and the contact label (numpy; one numba kernel).
+"""From a depth image to the observation's point clouds and the contact label (numpy; two numba kernels).
 
 One implementation for the simulator and a real camera: the env deprojects its rendered depth with
 `deproject` (a MuJoCo camera's intrinsics from `mujoco_intrinsics`), and `cloud_source="crop"` makes the
@@ -35,6 +35,9 @@ CROP_BOX_HIGH = np.array([1.05, 0.52, 1.05])
 # thickest panel of the knob ranges (2.4 cm) plus depth noise, thinner than the 5 cm tail that signs the door
 # frame's normal (`panel_face.MIN_HANDLE_TAIL`), so what stays behind the face can never flip it.
 BEHIND_FACE_DEPTH = 0.04
+# [m] `at_or_above` keeps the pixels whose point lies this far below the height too: far above the rounding of
+# `deproject` against its per-pixel product (~1e-15 m), far below anything a cloud could see.
+_HEIGHT_SLACK = 1e-6
 # [m] `crop_isolated_radius`: a crop point with no other point this close is dropped. Depth noise puts a few
 # points beyond the fixed margins, 3.6-4.3 sigma of the D435 model towards the camera: off the arm's base
 # past the self-filter's 2 cm, off the floor above the 3 cm cut. Alone, 30-60 cm from the door, such a point
@@ -103,6 +106,27 @@ def deproject(
     return np.stack([x, y, z], axis=-1) @ np.asarray(cam_rot).T + np.asarray(cam_pos)
 
 
+def at_or_above(
+    depth: np.ndarray, intrinsics: Intrinsics, cam_pos: np.ndarray, cam_rot: np.ndarray, height: float
+) -> np.ndarray:
+    """(H, W) bool: the pixels whose deprojected point (`deproject`, same arguments) lies at or above `height`
+    [m] in the base frame, or within `_HEIGHT_SLACK` below it (the rounding of `deproject`'s matrix product
+    against this per-pixel product, ~1e-15 m). A crop with depth noise deprojects the floor; none of its
+    points below the crop box's floor can enter a cloud, so they need no deprojection."""
+    rows, cols = _ray_columns(intrinsics, depth.shape)
+    rot = np.asarray(cam_rot)
+    # Base-frame z of a pixel's point per metre of depth (the optical frame's ray (a, b, 1) rotated).
+    rise = rot[2, 0] * cols + rot[2, 1] * rows + rot[2, 2]
+    return depth * rise >= height - cam_pos[2] - _HEIGHT_SLACK
+
+
+def _ray_columns(intrinsics: Intrinsics, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The optical rays' (a, b) of an image of `shape` (H, W): b (H, 1), a (W,), as `deproject` makes them."""
+    return ((np.arange(shape[0]) - intrinsics.cy) / intrinsics.fy)[:, None], (
+        np.arange(shape[1]) - intrinsics.cx
+    ) / intrinsics.fx
+
+
 def depth_to_points(
     depth: np.ndarray,
     fovy_deg: float,
@@ -148,6 +172,32 @@ def in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     """Boolean mask (N,) of the points (N, 3) inside the axis-aligned box [low, high]."""
     x, y, z = np.asarray(points).T  # per coordinate: ~6x faster than a reduction over the last axis
     return (x >= low[0]) & (x <= high[0]) & (y >= low[1]) & (y <= high[1]) & (z >= low[2]) & (z <= high[2])
+
+
+def points_in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """`points[in_box(points, low, high)]` (N, 3) -> (M, 3), same dtype and order, in one compiled pass
+    (`_points_in_box`): the crop's first cut of every deprojected pixel, the floor's too (~4 x faster)."""
+    points = np.ascontiguousarray(points).reshape(-1, 3)
+    return _points_in_box(points, np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64))
+
+
+@numba.njit(cache=True)
+def _points_in_box(points, low, high):
+    """`points_in_box`: each point's coordinates compared with the box's as `in_box` does, then the points
+    inside copied in order."""
+    inside = np.empty(len(points), dtype=np.bool_)
+    count = 0
+    for i in range(len(points)):
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        inside[i] = low[0] <= x <= high[0] and low[1] <= y <= high[1] and low[2] <= z <= high[2]
+        count += inside[i]
+    kept = np.empty((count, 3), dtype=points.dtype)
+    row = 0
+    for i in range(len(points)):
+        if inside[i]:
+            kept[row, 0], kept[row, 1], kept[row, 2] = points[i, 0], points[i, 1], points[i, 2]
+            row += 1
+    return kept
 
 
 def validate_behind_face(depth: float | None) -> float | None:
@@ -237,7 +287,7 @@ def crop_door_points(
     (3,) (`panel_face.points_behind_face`: the door frame behind an opened panel; None keeps them), less those
     with no other point within `isolated_radius` [m] (`isolated_points`: stray depth samples; None keeps
     them). Whatever else is in the box (the door frame in the panel's plane) stays."""
-    points = points[in_box(points, box_low, box_high)]
+    points = points_in_box(points, box_low, box_high)
     points = points[~is_robot(points)]
     if behind_face is not None:
         points = points[~points_behind_face(points, camera_position, behind_face)]

@@ -15,6 +15,7 @@ from torch import Tensor
 
 from lerobot_objectcentric.contact import rules
 from lerobot_objectcentric.contact.config import ContactPointConfig
+from lerobot_objectcentric.contact.gripper import resolve_band
 from lerobot_objectcentric.contact.tracking import ContactTrack, confident_mean, track_contact_point
 from lerobot_objectcentric.geometry import masked_extents, to_cloud_frame
 
@@ -170,8 +171,12 @@ class ContactPointEstimator:
         self, previous: ContactTrack | None, evidence: ContactEvidence, gripper_pose: Tensor
     ) -> ContactTrack:
         """One step of the tracker (`contact.tracking`) from `previous` (None at an episode's first step) with
-        this observation's estimate and the gripper's pose (B, 10); the new track's `point` is p*."""
-        scores, points = self.candidates(evidence)
+        this observation's estimates and the gripper's pose (B, 10); the new track's `point` is p*.
+
+        The estimate the tracker holds is the confident points' mean (`confident_mean`, for `topk_mean`); the
+        one it follows step by step is `estimate`'s, as with tracking off (`contact.tracking` says why)."""
+        candidates = self.candidates(evidence)
+        scores, points = candidates
         mode, topk = self.config.contact_point_mode, self.config.contact_topk
         confident = (scores.exp() >= self.config.contact_confidence).sum(dim=1)
         if mode == "topk_mean":
@@ -180,14 +185,17 @@ class ContactPointEstimator:
             candidate = confident_mean(points, relative, confident, topk)
         else:
             candidate = rules.contact_point_from_scores(points, scores, mode, topk)
+        # The policy sets the band from its dataset's gripper when it is made; still unset here, the 2F-85's.
+        band = resolve_band(self.config.tracking_empty_width, self.config.tracking_grasp_width, None)
         return track_contact_point(
             previous,
             self.bound(candidate, evidence, scores),
             confident,
             gripper_pose,
-            self.config.tracking_grasp_width,
+            band.grasp_width,
             self.config.tracking_attach_radius,
-            self.config.tracking_empty_width,
+            band.empty_width,
+            per_step=self.choose(evidence, candidates),
         )
 
     @torch.no_grad()

@@ -700,9 +700,7 @@ def test_env_knobs_reach_every_recording_and_evaluation_and_name_the_results_fol
         assert set(sensing) <= set(command), job.name
         # The same command as without the knobs, in the new results folder, plus the sensing.
         old = [
-            arg.replace(
-                "outputs/benchmark/cpu_cloud_source-mask_depth_noise-none", "outputs/benchmark/cpu"
-            )
+            arg.replace("outputs/benchmark/cpu_cloud_source-mask_depth_noise-none", "outputs/benchmark/cpu")
             for arg in command
             if arg not in sensing
         ]

@@ -63,6 +63,40 @@ def test_env_is_deterministic_under_a_seed():
         np.testing.assert_array_equal(a, b)
 
 
+def test_cloud_camera_one_pass_equals_mujoco_renderers_depth_and_segmentation_passes():
+    """The one segmentation pass gives `mujoco.Renderer`'s depth pass and segmentation pass bit for bit (geom ids
+    of geoms, -1 elsewhere), across states and two image sizes, and its colour image."""
+    import mujoco
+
+    env = MetaworldPointcloudEnv(task="drawer-open-v3", obs_type="clouds", **SMALL)
+    env.reset(seed=1)
+    camera, data = env._get_camera(), env._env.data
+    renderers = {size: mujoco.Renderer(env._env.model, *size) for size in ((96, 96), (64, 80))}
+    try:
+        for step in range(12):
+            if step % 4 == 0:
+                for size, renderer in renderers.items():
+                    renderer.update_scene(data, camera=camera._camera)
+                    renderer.enable_depth_rendering()
+                    expected_depth = renderer.render().copy()
+                    renderer.enable_segmentation_rendering()
+                    segmentation = renderer.render()
+                    renderer.disable_segmentation_rendering()
+                    expected_rgb = renderer.render().copy()
+                    is_geom = segmentation[..., 1] == mujoco.mjtObj.mjOBJ_GEOM
+                    expected_ids = np.where(is_geom, segmentation[..., 0], -1)
+                    depth, ids = camera.depth_and_geoms(data, *size)
+                    np.testing.assert_array_equal(depth, expected_depth, err_msg=f"step {step}, {size}")
+                    np.testing.assert_array_equal(ids, expected_ids, err_msg=f"step {step}, {size}")
+                    np.testing.assert_array_equal(camera.rgb(data, *size), expected_rgb)
+                    assert np.isin(env._object_geoms, ids).any()
+            env.step(env.metaworld_target(env.expert_policy.get_action(env.raw_observation)))
+    finally:
+        for renderer in renderers.values():
+            renderer.close()
+        env.close()
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [

@@ -193,12 +193,18 @@ def _results_folder(out: Path, successes: dict[str, list[float]], **env) -> Path
 
 def test_compare_gives_what_each_method_loses_from_mask_to_crop_and_noise(tmp_path, capsys):
     mask = _results_folder(
-        tmp_path / "mask", {"act": [100.0, 50.0], "dp3": [50.0, 50.0]}, cloud_source="mask", depth_noise="none"
+        tmp_path / "mask",
+        {"act": [100.0, 50.0], "dp3": [50.0, 50.0]},
+        cloud_source="mask",
+        depth_noise="none",
     )
     crop = _results_folder(tmp_path / "crop", {"act": [50.0, 0.0], "objectcentric_act": [100.0, 100.0]})
     settings = json.loads((crop / "results.json").read_text())["settings"]
     # crop + noise is the default: no knob set, and the sensing is recorded all the same.
-    assert settings["env"] == {} and settings["sensing"] == {"cloud_source": "crop", "depth_noise": "realsense_d435"}
+    assert settings["env"] == {} and settings["sensing"] == {
+        "cloud_source": "crop",
+        "depth_noise": "realsense_d435",
+    }
     mask_settings = json.loads((mask / "results.json").read_text())["settings"]
     assert mask_settings["env"] == mask_settings["sensing"] == {"cloud_source": "mask", "depth_noise": "none"}
     assert (

@@ -9,56 +9,39 @@ MetaWorld's model and its cameras are left as they are.
 import mujoco
 import numpy as np
 
+from gym_door.rendering import SegmentationRenderer
+
 # Free-camera pose: looks at `lookat` [m] from `distance` [m], azimuth / elevation [deg] (MuJoCo's convention).
 CLOUD_CAMERA = {"lookat": (0.0, 0.8, 0.12), "distance": 1.1, "azimuth": 135.0, "elevation": -30.0}
 
 
-class CloudCamera:
-    """Renders the cloud camera: metric depth + geom ids, and colour (shadows and multisampling off)."""
+class CloudCamera(SegmentationRenderer):
+    """Renders the cloud camera: metric depth + geom ids from one segmentation pass, and colour (shadows and
+    multisampling off). What is drawn is `mujoco.Renderer`'s default (geom and site groups 0-2)."""
 
     def __init__(self, model: mujoco.MjModel):
         # Software rendering: shadows and 4x multisampling cost ~10x the colour image's time here.
         model.vis.quality.shadowsize = 0
         model.vis.quality.offsamples = 0
-        self._model = model
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}  # one per image size (a GL context each)
-        self._camera = mujoco.MjvCamera()
-        self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self._camera.lookat[:] = CLOUD_CAMERA["lookat"]
-        self._camera.distance = CLOUD_CAMERA["distance"]
-        self._camera.azimuth = CLOUD_CAMERA["azimuth"]
-        self._camera.elevation = CLOUD_CAMERA["elevation"]
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        camera.lookat[:] = CLOUD_CAMERA["lookat"]
+        camera.distance = CLOUD_CAMERA["distance"]
+        camera.azimuth = CLOUD_CAMERA["azimuth"]
+        camera.elevation = CLOUD_CAMERA["elevation"]
+        super().__init__(model, camera, model.vis.global_.offheight, model.vis.global_.offwidth)
+        self._option = mujoco.MjvOption()
         self.fovy = float(model.vis.global_.fovy)
         self.position, self.rotation = camera_pose(**CLOUD_CAMERA)
-
-    def _renderer_at(self, data: mujoco.MjData, height: int, width: int) -> mujoco.Renderer:
-        renderer = self._renderers.get((height, width))
-        if renderer is None:
-            renderer = self._renderers[(height, width)] = mujoco.Renderer(self._model, height, width)
-        renderer.update_scene(data, camera=self._camera)
-        return renderer
 
     def depth_and_geoms(self, data: mujoco.MjData, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
         """Depth along the optical axis [m] float32 (H, W) and the geom id per pixel int32 (H, W), -1 where no
         geom is drawn; row 0 at the top."""
-        renderer = self._renderer_at(data, height, width)
-        renderer.enable_depth_rendering()
-        depth = renderer.render().copy()
-        renderer.disable_depth_rendering()
-        renderer.enable_segmentation_rendering()
-        segmentation = renderer.render()
-        renderer.disable_segmentation_rendering()
-        is_geom = segmentation[..., 1] == mujoco.mjtObj.mjOBJ_GEOM
-        return depth.astype(np.float32), np.where(is_geom, segmentation[..., 0], -1).astype(np.int32)
+        return self._depth_and_geoms(data, height, width, self._option, key=None)
 
     def rgb(self, data: mujoco.MjData, height: int, width: int) -> np.ndarray:
         """Colour image uint8 (H, W, 3), row 0 at the top."""
-        return self._renderer_at(data, height, width).render().copy()
-
-    def close(self) -> None:
-        for renderer in self._renderers.values():
-            renderer.close()
-        self._renderers.clear()
+        return self._rgb(data, height, width, self._option)
 
 
 def camera_pose(

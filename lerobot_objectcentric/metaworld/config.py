@@ -17,8 +17,8 @@ from lerobot_objectcentric.metaworld import tasks
 
 OBS_TYPES = ("full", "clouds", "state")
 # What the 10-D target's position is taken relative to when it becomes MetaWorld's delta action
-# (`metaworld.env.pose_to_metaworld_action`): the measured hand, or MetaWorld's mocap target itself.
-ACTION_REFERENCES = ("hand", "mocap")
+# (`metaworld.env.pose_to_metaworld_action`): MetaWorld's mocap target itself, or the measured hand.
+ACTION_REFERENCES = ("mocap", "hand")
 
 
 def require_metaworld() -> None:
@@ -40,8 +40,8 @@ class MetaworldPointcloudEnvConfig(MetaworldEnv):
     `start_xyz_noise` [m] / `start_yaw_noise_deg` (hand start), `obs_type` "full" | "clouds" | "state",
     `observation_height` / `observation_width` (images and the depth render of the clouds), `num_points`,
     `scene_num_points`, `render_height` / `render_width` (videos), `episode_length` (<= 500, MetaWorld's limit),
-    `action_reference` "hand" | "mocap" (the 10-D target's position is reached from the measured hand, or it
-    becomes MetaWorld's mocap target; `metaworld.env.MetaworldPointcloudEnv`). Record and evaluate with the same.
+    `action_reference` "mocap" | "hand" (the 10-D target's position becomes MetaWorld's mocap target, or is
+    reached from the measured hand; `metaworld.env.MetaworldPointcloudEnv`). Record and evaluate with the same.
     """
 
     task: str = "door-open-v3"
@@ -59,7 +59,7 @@ class MetaworldPointcloudEnvConfig(MetaworldEnv):
     scene_num_points: int = 1024
     render_height: int = 256
     render_width: int = 256
-    action_reference: str = "hand"
+    action_reference: str = "mocap"
     multitask_eval: bool = False
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(

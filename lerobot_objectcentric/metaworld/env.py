@@ -16,9 +16,8 @@ from gym_door import sensing, start_pose
 from gym_door.rotations import matrix_to_rot6d
 from lerobot_objectcentric.metaworld import tasks
 from lerobot_objectcentric.metaworld.camera import CloudCamera
+from lerobot_objectcentric.metaworld.config import ACTION_REFERENCES, OBS_TYPES
 
-OBS_TYPES = ("full", "clouds", "state")
-ACTION_REFERENCES = ("hand", "mocap")
 MAX_EPISODE_STEPS = 500  # MetaWorld's `max_path_length`: stepping past it raises
 GRIPPER_MAX_WIDTH = 0.1  # [m] MetaWorld's normalisation of the claw distance (obs[3] = distance / 0.1)
 CLOUD_BOUND = 5.0
@@ -37,14 +36,14 @@ class MetaworldPointcloudEnv(MetaworldEnv):
 
     Action: float32 (10,) `[x, y, z, rot6d (6), gripper opening]`, the absolute target of the Sawyer's `hand`
     body in the base (= MetaWorld world) frame [m] and the claw distance [m] (0 closed, 0.1 open). It becomes
-    MetaWorld's 4-D action: the position delta from the MEASURED hand position divided by MetaWorld's
-    `action_scale` (0.01 m) and clipped to [-1, 1], and the gripper `1 - 2 w / 0.1` clipped to [-1, 1]. The
-    rot6d part is ignored: the Sawyer's mocap holds the hand at one orientation, and `agent_pos` reports the
-    measured one. With `action_reference="mocap"` the delta is taken from MetaWorld's mocap target instead, so
-    the target (within 1 cm per step and axis) becomes the mocap target itself: MetaWorld adds each delta to the
-    mocap, which with the measured hand as reference integrates every error of an absolute target, and where
-    the hand is blocked (pressed into handle-pull's grip, lifting it) the mocap runs 1.5-2 cm ahead of the hand,
-    state that the default mapping's targets do not show (issue 38).
+    MetaWorld's 4-D action: the position delta from `action_origin()` divided by MetaWorld's `action_scale`
+    (0.01 m) and clipped to [-1, 1], and the gripper `1 - 2 w / 0.1` clipped to [-1, 1]. The rot6d part is
+    ignored: the Sawyer's mocap holds the hand at one orientation, and `agent_pos` reports the measured one.
+    With `action_reference="mocap"` (the default) the delta is taken from MetaWorld's mocap target, so the
+    target (within 1 cm per step and axis) becomes the mocap target itself; MetaWorld adds each delta to the
+    mocap. With "hand" it is taken from the MEASURED hand, which integrates every error of an absolute target
+    in the mocap, and where the hand is blocked (pressed into handle-pull's grip, lifting it) the mocap runs
+    1.5-2 cm ahead of the hand, state that the recorded targets then do not show (issue 38).
 
     Observations: `agent_pos` (10,) = hand position, rot6d of the hand's measured rotation, claw distance [m];
     `point_cloud` (num_points, 3) of the task's object only and `scene_point_cloud` (scene_num_points, 3),
@@ -88,7 +87,7 @@ class MetaworldPointcloudEnv(MetaworldEnv):
         start_xyz_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
         start_yaw_noise_deg: float = 0.0,
         max_episode_steps: int = MAX_EPISODE_STEPS,
-        action_reference: str = "hand",
+        action_reference: str = "mocap",
         terminate_on_success: bool = True,
         render_mode: str | None = "rgb_array",
     ):

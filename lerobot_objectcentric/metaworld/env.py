@@ -16,7 +16,10 @@ from gym_door import sensing, start_pose
 from gym_door.rotations import matrix_to_rot6d
 from lerobot_objectcentric.metaworld import tasks
 from lerobot_objectcentric.metaworld.camera import CloudCamera
-from lerobot_objectcentric.metaworld.config import ACTION_REFERENCES, OBS_TYPES
+
+# The same as `metaworld.config`'s: that module makes its envs from this one, so this one does not import it.
+OBS_TYPES = ("full", "clouds", "state")
+ACTION_REFERENCES = ("mocap", "hand")
 
 MAX_EPISODE_STEPS = 500  # MetaWorld's `max_path_length`: stepping past it raises
 GRIPPER_MAX_WIDTH = 0.1  # [m] MetaWorld's normalisation of the claw distance (obs[3] = distance / 0.1)
